@@ -1,0 +1,156 @@
+"""Model declarations and the registry stages look models up in.
+
+A *model* is a named, parameterised factory that a plugin registers for a **kind**:
+
+========== ===================================================================================================
+kind       what the factory builds
+========== ===================================================================================================
+reader     telemetry reader: ``obj.read(path: Path) -> pandas.DataFrame`` (columns with units, ``t_s`` etc.)
+aero       aerodynamic model: ``obj.coefficients(alpha_rad, mach, knudsen=None) -> (C_A, C_N)`` (arrays)
+atmosphere atmosphere model: ``obj.density(alt_m) -> rho_kg_m3`` (and optionally ``temperature``, ``pressure``)
+gravity    gravity model: ``obj.acceleration(r_m: (..., 3)) -> (..., 3)`` in a planet-fixed or inertial frame
+measurement Kalman-filter measurement model: ``h(t, X)``, ``H(t, X)``, ``R(t)`` plus the input dataset it reads
+entry_state entry-state model: ``obj.state()`` -> initial inertial state and epoch
+========== ===================================================================================================
+
+Stages reference models through parameters of type ``model:KIND`` / ``models:KIND``; the runner validates the
+name (with a close-match suggestion), validates the model's own options against ``ModelSpec.params``, builds the
+instance and hands it to the stage. A model's version and source hash are part of the cache key of every stage
+that uses it.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Mapping
+
+from .stage import Param
+
+__all__ = ["MODEL_KINDS", "ModelSpec", "ModelRegistry"]
+
+MODEL_KINDS = ("reader", "aero", "atmosphere", "gravity", "measurement", "entry_state")
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """Declaration of a registered model.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`MODEL_KINDS`.
+    name : str
+        Registered name (``pathfinder_table4``).
+    factory : callable
+        ``factory(**options) -> model instance``; options are validated against ``params`` first.
+    params : tuple of Param
+        The model's options.
+    version : str
+        Code version.
+    doc : str
+        One-line description.
+    data_files : tuple of str
+        Absolute paths of package data the factory reads (hashed into the cache key).
+    """
+
+    kind: str
+    name: str
+    factory: Callable[..., Any]
+    params: tuple = ()
+    version: str = "1"
+    doc: str = ""
+    data_files: tuple = field(default=())
+
+    def __post_init__(self) -> None:
+        if self.kind not in MODEL_KINDS:
+            raise ValueError(f"model {self.name}: unknown kind {self.kind!r}; expected one of {MODEL_KINDS}")
+        object.__setattr__(self, "params", tuple(self.params))
+        if not self.doc and self.factory.__doc__:
+            object.__setattr__(self, "doc", self.factory.__doc__.strip().splitlines()[0])
+
+    def param(self, name: str) -> Param | None:
+        for p in self.params:
+            if p.name == name:
+                return p
+        return None
+
+
+class ModelRegistry:
+    """Models by kind and name; built by the runner from the plugin manager, read by validation and stages."""
+
+    def __init__(self, specs: Iterable[tuple[ModelSpec, str]] = ()):
+        self._specs: dict[str, dict[str, ModelSpec]] = {k: {} for k in MODEL_KINDS}
+        self._origin: dict[tuple[str, str], str] = {}
+        for spec, origin in specs:
+            self.add(spec, origin)
+
+    def add(self, spec: ModelSpec, origin: str = "") -> None:
+        bucket = self._specs[spec.kind]
+        if spec.name in bucket:
+            raise ValueError(
+                f"{spec.kind} model {spec.name!r} registered twice "
+                f"({self._origin[(spec.kind, spec.name)]} and {origin})"
+            )
+        bucket[spec.name] = spec
+        self._origin[(spec.kind, spec.name)] = origin
+
+    def get(self, kind: str, name: str) -> ModelSpec:
+        try:
+            return self._specs[kind][name]
+        except KeyError:
+            raise KeyError(self.unknown_message(kind, name)) from None
+
+    def has(self, kind: str, name: str) -> bool:
+        return name in self._specs.get(kind, {})
+
+    def names(self, kind: str) -> list[str]:
+        return sorted(self._specs.get(kind, {}))
+
+    def origin(self, kind: str, name: str) -> str:
+        return self._origin.get((kind, name), "")
+
+    def all(self) -> list[ModelSpec]:
+        return [s for kind in MODEL_KINDS for _, s in sorted(self._specs[kind].items())]
+
+    def unknown_message(self, kind: str, name: str) -> str:
+        msg = f"unknown {kind} model {name!r}"
+        close = difflib.get_close_matches(name, self.names(kind), n=1)
+        if close:
+            msg += f" (did you mean {close[0]!r}?)"
+        elif self.names(kind):
+            msg += f"; registered: {', '.join(self.names(kind))}"
+        return msg
+
+    def build(self, kind: str, name: str, options: Mapping[str, Any] | None = None) -> Any:
+        """Validate ``options`` against the model's params and call its factory."""
+        spec = self.get(kind, name)
+        values = validate_options(spec.params, dict(options or {}), where=f"{kind} model {name}")
+        return spec.factory(**values)
+
+
+def validate_options(params: Iterable[Param], given: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """Check ``given`` against ``params``; return values with defaults filled. Raises ValueError listing all
+    problems, one per line."""
+    params = list(params)
+    known = {p.name: p for p in params}
+    problems = []
+    values: dict[str, Any] = {}
+    for key in given:
+        if key not in known:
+            close = difflib.get_close_matches(key, list(known), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            problems.append(f"{where}: unknown option {key!r}{hint}")
+    for p in params:
+        if p.name in given:
+            try:
+                values[p.name] = p.check(given[p.name])
+            except ValueError as exc:
+                problems.append(f"{where}: {exc}")
+        elif p.required:
+            problems.append(f"{where}: missing required option {p.name!r} ({p.expected()})")
+        else:
+            values[p.name] = p.default
+    if problems:
+        raise ValueError("\n".join(problems))
+    return values

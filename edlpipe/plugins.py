@@ -1,0 +1,109 @@
+"""Plugin manager factory and the hookimpl marker.
+
+The plugin manager is never built at import time: call :func:`make_plugin_manager`. Built-in stage and model
+modules are registered the same way as mission plugins and third-party plugins, which are found through the
+``edlpipe`` entry-point group (``[project.entry-points.edlpipe]`` in their ``pyproject.toml``) and through
+``plugin_paths`` in a pipeline file.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+from typing import Iterable
+
+import pluggy
+
+from . import hookspecs
+
+__all__ = ["hookimpl", "BUILTIN_PLUGINS", "ENTRY_POINT_GROUP", "make_plugin_manager", "load_plugin_path"]
+
+hookimpl = pluggy.HookimplMarker("edlpipe")
+
+ENTRY_POINT_GROUP = "edlpipe"
+
+BUILTIN_PLUGINS = (
+    "edlpipe.stages.ingest",
+    "edlpipe.stages.gravity",
+)
+"""Modules of built-in stages and models, registered like any other plugin."""
+
+
+class PluginLoadError(Exception):
+    """A plugin path or entry point could not be loaded (message names the path or entry point)."""
+
+
+def make_plugin_manager(
+    plugin_paths: Iterable[Path] = (),
+    *,
+    entry_points: bool = True,
+    extra: Iterable[object] = (),
+    builtins: bool = True,
+) -> pluggy.PluginManager:
+    """Build a fresh plugin manager.
+
+    Parameters
+    ----------
+    plugin_paths : iterable of Path
+        Local ``.py`` files or folders (every ``*.py`` directly inside, or a package folder with
+        ``__init__.py``) to load as plugins.
+    entry_points : bool
+        Load plugins from the ``edlpipe`` entry-point group.
+    extra : iterable
+        Plugin objects or modules to register directly (tests).
+    builtins : bool
+        Register the built-in stage modules.
+    """
+    pm = pluggy.PluginManager("edlpipe")
+    pm.add_hookspecs(hookspecs)
+    if builtins:
+        for modname in BUILTIN_PLUGINS:
+            pm.register(importlib.import_module(modname), name=modname)
+    if entry_points:
+        try:
+            pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
+        except Exception as exc:  # a broken third-party plugin must not hide behind a traceback
+            raise PluginLoadError(f"entry-point group {ENTRY_POINT_GROUP!r}: could not load a plugin: {exc}") from exc
+    for path in plugin_paths:
+        for module in load_plugin_path(Path(path)):
+            if pm.is_registered(module) or pm.has_plugin(module.__name__):
+                continue
+            pm.register(module, name=module.__name__)
+    for obj in extra:
+        pm.register(obj)
+    return pm
+
+
+def load_plugin_path(path: Path) -> list:
+    """Import a plugin file or folder and return the module objects."""
+    if not path.exists():
+        raise PluginLoadError(f"{path}: plugin path does not exist")
+    if path.is_dir() and (path / "__init__.py").exists():
+        files = [path / "__init__.py"]
+        names = [f"edlpipe_local_{path.name}"]
+    elif path.is_dir():
+        files = sorted(p for p in path.glob("*.py") if not p.name.startswith("_"))
+        names = [f"edlpipe_local_{p.stem}" for p in files]
+    else:
+        files, names = [path], [f"edlpipe_local_{path.stem}"]
+    modules = []
+    for file, name in zip(files, names):
+        if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(file.resolve()):
+            modules.append(sys.modules[name])
+            continue
+        spec = importlib.util.spec_from_file_location(
+            name, file, submodule_search_locations=[str(file.parent)] if file.name == "__init__.py" else None
+        )
+        if spec is None or spec.loader is None:
+            raise PluginLoadError(f"{file}: cannot import as a plugin")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except Exception as exc:
+            del sys.modules[name]
+            raise PluginLoadError(f"{file}: plugin failed to import: {type(exc).__name__}: {exc}") from exc
+        modules.append(module)
+    return modules

@@ -1,0 +1,1 @@
+"""Built-in gravity models (placeholder until the gravity issue lands)."""

@@ -1,0 +1,68 @@
+"""Helpers for testing stages and plugins without the runner."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+from .models import ModelRegistry
+from .stage import Params, Stage
+
+__all__ = ["FakeContext", "call_stage"]
+
+
+class FakeContext:
+    """A :class:`edlpipe.StageContext` that records progress, warnings and artifacts in memory."""
+
+    def __init__(self, stage_id: str = "test", constants: Mapping[str, Any] | None = None):
+        self.stage_id = stage_id
+        self.constants = dict(constants or {})
+        self.progress_calls: list[tuple[float, float | None, str]] = []
+        self.warnings: list[str] = []
+        self.artifacts: dict[str, bytes] = {}
+
+    def progress(self, done: float, total: float | None = None, label: str = "") -> None:
+        self.progress_calls.append((done, total, label))
+
+    def warn(self, message: str) -> None:
+        self.warnings.append(message)
+
+    def artifact(self, filename: str, data: bytes) -> Path:
+        self.artifacts[filename] = bytes(data)
+        return Path(filename)
+
+
+def call_stage(stage: Stage, inputs: Mapping[str, Any], params: Mapping[str, Any] | None = None,
+               ctx: FakeContext | None = None, models: ModelRegistry | None = None) -> dict:
+    """Call ``stage.func`` with declared defaults filled in and parameters checked, as the runner would.
+
+    ``model:KIND`` parameters given as names or tables are built from ``models`` (a ModelRegistry); values that
+    are already objects are passed through unchanged.
+    """
+    params = dict(params or {})
+    values = {}
+    for p in stage.params:
+        if p.name in params:
+            v = params[p.name]
+            kind = p.model_kind
+            if kind and models is not None and p.type.startswith("model:") and isinstance(v, (str, dict)):
+                name, opts = (v, {}) if isinstance(v, str) else (v["name"], {k: x for k, x in v.items() if k != "name"})
+                v = models.build(kind, name, opts)
+            elif kind and models is not None and p.type.startswith("models:") and isinstance(v, list) and all(
+                isinstance(x, dict) for x in v
+            ):
+                v = [models.build(kind, x["model"], {k: y for k, y in x.items() if k != "model"}) for x in v]
+            elif not kind and p.type != "path":
+                v = p.check(v)
+            values[p.name] = Path(v) if p.type == "path" and v is not None else v
+        elif p.required:
+            raise TypeError(f"stage {stage.name}: missing required parameter {p.name}")
+        else:
+            values[p.name] = p.default
+    unknown = set(params) - {p.name for p in stage.params}
+    if unknown:
+        raise TypeError(f"stage {stage.name}: unknown parameters {sorted(unknown)}")
+    out = stage.func(dict(inputs), Params(values), ctx or FakeContext(stage.name))
+    if set(out) != set(stage.outputs):
+        raise AssertionError(f"stage {stage.name} returned {sorted(out)}; declared {sorted(stage.outputs)}")
+    return out
