@@ -26,7 +26,16 @@ ENTRY_POINT_GROUP = "edlpipe"
 
 BUILTIN_PLUGINS = (
     "edlpipe.stages.ingest",
+    "edlpipe.stages.despike",
+    "edlpipe.stages.lowpass",
+    "edlpipe.stages.attitude",
     "edlpipe.stages.gravity",
+    "edlpipe.stages.trajectory",
+    "edlpipe.stages.nominal",
+    "edlpipe.stages.kalman",
+    "edlpipe.stages.atmosphere",
+    "edlpipe.stages.parachute",
+    "edlpipe.stages.report",
 )
 """Modules of built-in stages and models, registered like any other plugin."""
 

@@ -1,1 +1,1 @@
-"""Built-in gravity models (placeholder until the gravity issue lands)."""
+"""Built-in gravity stages and models (being written)."""

@@ -1,1 +1,1 @@
-"""Built-in ingest stages (placeholder)."""
+"""Built-in ingest stages and models (being written)."""

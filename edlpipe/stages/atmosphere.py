@@ -1,0 +1,1 @@
+"""Built-in atmosphere stages and models (being written)."""

@@ -1,0 +1,1 @@
+"""Built-in attitude stages and models (being written)."""

@@ -1,0 +1,1 @@
+"""Built-in despike stages and models (being written)."""

@@ -1,0 +1,1 @@
+"""Built-in kalman stages and models (being written)."""

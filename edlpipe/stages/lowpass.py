@@ -1,0 +1,1 @@
+"""Built-in lowpass stages and models (being written)."""

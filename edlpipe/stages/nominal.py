@@ -1,0 +1,1 @@
+"""Built-in nominal stages and models (being written)."""

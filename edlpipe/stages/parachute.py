@@ -1,0 +1,1 @@
+"""Built-in parachute stages and models (being written)."""

@@ -1,0 +1,1 @@
+"""Built-in report stages and models (being written)."""

@@ -1,0 +1,1 @@
+"""Built-in trajectory stages and models (being written)."""

@@ -1,0 +1,1 @@
+"""Mars Pathfinder accelerometer plugin module (being written)."""

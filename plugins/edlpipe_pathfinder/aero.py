@@ -1,0 +1,1 @@
+"""Mars Pathfinder aero plugin module (being written)."""

@@ -1,0 +1,1 @@
+"""Mars Pathfinder altimeter plugin module (being written)."""

@@ -1,0 +1,1 @@
+"""Mars Pathfinder entry_states plugin module (being written)."""

@@ -1,0 +1,1 @@
+"""Mars Pathfinder measurements plugin module (being written)."""
