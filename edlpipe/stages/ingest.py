@@ -1,1 +1,196 @@
-"""Built-in ingest stages and models (being written)."""
+"""Telemetry ingest: the ``read_telemetry`` stage and the generic ``table`` reader model.
+
+``read_telemetry`` asks a *reader* model (``read(path) -> DataFrame``) for the record in SI units on the file's own
+clock, then moves time to the pipeline's entry epoch (``t_s = t_file_s - entry_epoch_offset_s``), flags and
+(by default) drops samples before it (Withers et al. 2003, section 3.1: measurements preceding the entry state
+are discarded). Nothing is resampled or filled here: Pathfinder's 1 Hz early segment stays at 1 Hz (flagged
+LOW_RATE by the reader), and gain-switch fills stay NaN (flagged GAIN_SWITCH_FILL) for the despike stage.
+
+Reader contract (every reader model, built-in or plugin):
+
+- columns ``t_file_s`` (file clock, s), one or more of ``a_x_m_s2``, ``a_y_m_s2``, ``a_z_m_s2`` (body frame, m/s^2)
+  and optionally other SI columns (e.g. body rates ``w_x_rad_s``), plus ``flag`` (int64, see
+  :mod:`edlpipe.science.flags`);
+- ``attrs["meta"]``: ``sign`` (the sign convention, text), optionally ``gain_switch_times_s`` (FILE clock, s).
+
+The stage's output ``attrs["meta"]["gain_switch_times_s"]`` is in ENTRY-RELATIVE time (same clock as ``t_s``);
+``attrs["meta"]["entry_epoch_offset_s"]`` records the shift.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from edlpipe import ModelSpec, Param, Stage, hookimpl
+from edlpipe.science import flags as F
+from edlpipe.science.signal import low_rate_mask
+
+__all__ = ["G0_M_S2", "to_si", "TableReader", "read_table_file", "read_telemetry"]
+
+G0_M_S2 = 9.80665
+"""Standard gravity (CGPM 1901), m/s^2: the default value of "1 g" for files in g."""
+
+_TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "min": 60.0}
+_ACCEL_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "m_s2": 1.0, "cm/s^2": 1e-2, "ft/s^2": 0.3048, "km/s^2": 1e3}
+_G_UNITS = {"g": 1.0, "mg": 1e-3, "ug": 1e-6, "micro-g": 1e-6}
+_RATE_UNITS = {"rad/s": 1.0, "rad_s": 1.0, "deg/s": np.pi / 180.0, "deg_s": np.pi / 180.0}
+_AXES = ("a_x_m_s2", "a_y_m_s2", "a_z_m_s2")
+
+
+def to_si(values, unit: str, g_m_s2: float = G0_M_S2) -> np.ndarray:
+    """Convert an array of times, accelerations or angular rates to SI (s, m/s^2, rad/s).
+
+    Units: time ``s``, ``ms``, ``us``, ``min``; acceleration ``m/s^2`` (``m/s2``), ``cm/s^2``, ``ft/s^2``, ``g``,
+    ``mg``, ``ug`` (``micro-g``) with 1 g = ``g_m_s2``; angular rate ``rad/s``, ``deg/s``.
+    """
+    u = unit.strip()
+    v = np.asarray(values, dtype=float)
+    for table in (_TIME_UNITS, _ACCEL_UNITS, _RATE_UNITS):
+        if u in table:
+            return v * table[u]
+    if u in _G_UNITS:
+        return v * (_G_UNITS[u] * g_m_s2)
+    known = sorted({*_TIME_UNITS, *_ACCEL_UNITS, *_G_UNITS, *_RATE_UNITS})
+    raise ValueError(f"unknown unit {unit!r}; known: {', '.join(known)}")
+
+
+def read_table_file(path: Path, comment: str = "#") -> pd.DataFrame:
+    """Read a CSV (comment lines allowed) or Parquet file into a DataFrame (chosen by the suffix)."""
+    path = Path(path)
+    if path.suffix.lower() in (".parquet", ".pq"):
+        return pd.read_parquet(path)
+    return pd.read_csv(path, comment=comment or None, skipinitialspace=True)
+
+
+class TableReader:
+    """Generic reader for CSV/Parquet telemetry with a column/unit mapping.
+
+    Parameters
+    ----------
+    time_column : str
+        Column holding time.
+    time_unit : str
+        Its unit (``s``, ``ms``, ``us``, ``min``).
+    columns : dict
+        Output column -> source: a column name (value already SI) or ``{column = ..., unit = ...}``. Output
+        columns are the project names (``a_x_m_s2``, ``a_y_m_s2``, ``a_z_m_s2``, ``w_x_rad_s``, ...). When empty,
+        source columns already named ``a_?_m_s2`` are taken as they are.
+    g_m_s2 : float
+        Value of 1 g for columns in ``g``/``mg``/``ug``, m/s^2.
+    sign : str
+        Description of the sign convention, stored in ``attrs["meta"]["sign"]``.
+    gain_switch_times_s : list of float
+        Range-switch times on the FILE clock, s, stored in ``attrs["meta"]``.
+    """
+
+    def __init__(self, time_column="t_s", time_unit="s", columns=None, g_m_s2=G0_M_S2,
+                 sign="aerodynamic deceleration positive along +z", gain_switch_times_s=None, comment="#"):
+        self.time_column = time_column
+        self.time_unit = time_unit
+        self.columns = dict(columns or {})
+        self.g_m_s2 = g_m_s2
+        self.sign = sign
+        self.gain_switch_times_s = list(gain_switch_times_s or [])
+        self.comment = comment
+        for unit in [time_unit] + [spec.get("unit", "m/s^2") for spec in self.columns.values() if isinstance(spec, dict)]:
+            to_si(0.0, unit, g_m_s2)  # unknown units fail when the model is built, not mid-run
+
+    def read(self, path: Path) -> pd.DataFrame:
+        raw = read_table_file(path, self.comment)
+        mapping = self.columns or {c: c for c in raw.columns if c in _AXES}
+        if not mapping:
+            raise ValueError(f"{path}: no columns mapped and none named {', '.join(_AXES)}; give reader columns")
+        missing = [self.time_column] if self.time_column not in raw.columns else []
+        for spec in mapping.values():
+            src = spec if isinstance(spec, str) else spec.get("column")
+            if src not in raw.columns:
+                missing.append(src)
+        if missing:
+            raise ValueError(f"{path}: column(s) {missing} not found; file has {list(raw.columns)}")
+        out = {"t_file_s": to_si(raw[self.time_column].to_numpy(), self.time_unit)}
+        for name, spec in mapping.items():
+            src, unit = (spec, "m/s^2" if name.endswith("_m_s2") else "rad/s") if isinstance(spec, str) else (
+                spec["column"], spec.get("unit", "m/s^2"))
+            out[name] = to_si(raw[src].to_numpy(), unit, self.g_m_s2)
+        df = pd.DataFrame(out).sort_values("t_file_s", kind="stable").reset_index(drop=True)
+        df["flag"] = np.where(low_rate_mask(df["t_file_s"].to_numpy()), F.LOW_RATE, 0).astype(np.int64)
+        df.attrs["meta"] = {"sign": self.sign, "gain_switch_times_s": self.gain_switch_times_s,
+                            "g_m_s2": self.g_m_s2}
+        return df
+
+
+def _make_table_reader(**options) -> TableReader:
+    """Generic CSV/Parquet telemetry reader with a column/unit mapping."""
+    return TableReader(**options)
+
+
+def _run_read_telemetry(inputs, params, ctx):
+    """Read a telemetry file with a reader model; time from the entry epoch; pre-entry samples dropped."""
+    df = params.reader.read(Path(params.source))
+    meta = dict(df.attrs.get("meta", {}))
+    if "t_file_s" not in df.columns:
+        raise ValueError(f"reader {type(params.reader).__name__} returned no t_file_s column")
+    offset = float(params.entry_epoch_offset_s)
+    out = df.drop(columns=["t_file_s"]).copy()
+    out.insert(0, "t_s", df["t_file_s"].to_numpy(dtype=float) - offset)
+    if "flag" not in out.columns:
+        out["flag"] = np.zeros(len(out), dtype=np.int64)
+    pre = out["t_s"].to_numpy() < 0.0
+    out["flag"] = out["flag"].to_numpy(dtype=np.int64) | np.where(pre, F.PRE_ENTRY, 0)
+    if not params.keep_pre_entry:
+        out = out.loc[~pre].reset_index(drop=True)
+    meta["gain_switch_times_s"] = [round(float(t) - offset, 9) for t in meta.get("gain_switch_times_s", [])]
+    meta["gain_switch_clock"] = "entry (t_s)"
+    meta["time_origin"] = "entry epoch (t_s = file clock - entry_epoch_offset_s)"
+    meta["entry_epoch_offset_s"] = offset
+    meta["source"] = Path(params.source).name
+    out.attrs["meta"] = meta
+    return {"accel": out}
+
+
+READ_TELEMETRY = Stage(
+    name="read_telemetry",
+    func=_run_read_telemetry,
+    inputs=(),
+    outputs=("accel",),
+    params=(
+        Param("source", "path", doc="telemetry file (relative to the pipeline file)"),
+        Param("reader", "model:reader", doc="reader model, e.g. pathfinder_asimet or {name = 'table', ...}"),
+        Param("entry_epoch_offset_s", "float", 0.0, unit="s",
+              doc="file-clock time of the entry epoch (Pathfinder: 38.202 s after the PDS epoch)"),
+        Param("keep_pre_entry", "bool", False, doc="keep samples before the entry epoch (flagged PRE_ENTRY)"),
+    ),
+    version="1",
+)
+
+read_telemetry = READ_TELEMETRY.func
+
+_TABLE_READER = ModelSpec(
+    kind="reader",
+    name="table",
+    factory=_make_table_reader,
+    params=(
+        Param("time_column", "str", "t_s", doc="column holding time"),
+        Param("time_unit", "str", "s", choices=tuple(_TIME_UNITS), doc="unit of the time column"),
+        Param("columns", "table", None,
+              doc="output column -> source column name or {column = ..., unit = ...} (m/s^2, g, mg, ug, deg/s...)"),
+        Param("g_m_s2", "float", G0_M_S2, unit="m/s^2", min=0, min_exclusive=True, doc="value of 1 g"),
+        Param("sign", "str", "aerodynamic deceleration positive along +z", doc="sign convention (documentation)"),
+        Param("gain_switch_times_s", "list[float]", None, unit="s", doc="range-switch times, file clock"),
+        Param("comment", "str", "#", doc="comment character of CSV files"),
+    ),
+    version="1",
+)
+
+
+@hookimpl
+def edlpipe_register_stages():
+    return [READ_TELEMETRY]
+
+
+@hookimpl
+def edlpipe_register_readers():
+    return [_TABLE_READER]
