@@ -1,0 +1,544 @@
+"""Extended and iterated extended Kalman filtering, Rauch-Tung-Striebel smoothing, and state transition matrices.
+
+The filter follows Christian, Verges & Braun section III.D: a sequential filter with the dynamic model
+x_{k+1} = Phi_k x_k + w_k (Eq. 18), observations z_k = H_k x_k + v_k (Eq. 19), the update Eq. 20-22 with the
+covariance in Joseph form (Eq. 21) and the time update Eq. 23-24. It is implemented as an *extended* filter:
+the full state estimate is propagated with the nonlinear model and the deviation x = X - X_ref is re-zeroed after
+every update, so Phi and H are evaluated on the current best estimate rather than on a fixed nominal. Writing the
+state as the deviation from a nominal trajectory X_nom(t) (x = X - X_nom) gives exactly the same numbers; the
+stage reports that deviation.
+
+The optional iterated update (``iterations > 1``) is the Gauss-Newton iterated EKF used by NewSTEP (Karlgaard &
+Tynis 2019, section 1, ref. [3] = Jazwinski 1970, section 8.3): the measurement is relinearised about the latest
+posterior estimate while the prior is kept fixed,
+
+    X_{i+1} = X^- + K_i [ z - h(X_i) - H_i (X^- - X_i) ],   K_i = P^- H_i^T (H_i P^- H_i^T + R)^-1,
+
+and the covariance is formed (Joseph form) with the gain and Jacobian of the last iterate.
+
+State transition matrices (Eq. 11-12) come either from forward finite differences of a ``propagate`` callable
+with the paper's step rule (section III.B: each state is perturbed by min(0.01 % of its value, 1e-4)), or from
+the variational equations dPhi/dt = F(t, X) Phi integrated alongside the state (F = df/dX).
+
+The module is generic over the state dimension and knows nothing about Mars; it uses numpy and scipy only.
+
+References
+----------
+Christian, J. A., Verges, A. M., Braun, R. D., "Statistical Reconstruction of Mars Entry, Descent, and Landing
+Trajectories and Atmospheric Profiles", AIAA 2007-6192, sections III.B-D (Eq. 11-24) and IV.E.
+Karlgaard, C. D., Tynis, J. A., "Mars Phoenix Entry, Descent, and Landing Trajectory and Atmosphere
+Reconstruction", NASA/CR-2019 (NewSTEP iterated extended Kalman filter).
+Rauch, H. E., Tung, F., Striebel, C. T. (1965), "Maximum likelihood estimates of linear dynamic systems",
+AIAA J. 3(8), 1445-1450.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import LinAlgError, cho_factor, cho_solve
+
+__all__ = [
+    "FD_REL_STEP",
+    "FD_MAX_STEP",
+    "Observation",
+    "UpdateResult",
+    "FilterResult",
+    "fd_step_sizes",
+    "stm_finite_difference",
+    "stm_variational",
+    "kalman_gain",
+    "joseph_update",
+    "predict_covariance",
+    "process_noise",
+    "ekf_update",
+    "run_filter",
+    "rts_smooth",
+]
+
+FD_REL_STEP = 1e-4
+"""Relative finite-difference step: 0.01 % of the perturbed state (Christian et al., section III.B)."""
+FD_MAX_STEP = 1e-4
+"""Largest finite-difference step, in the state's own unit (Christian et al., section III.B)."""
+
+
+# --------------------------------------------------------------------------------------------------------------
+# State transition matrices (Eq. 11-12)
+# --------------------------------------------------------------------------------------------------------------
+def fd_step_sizes(X0: np.ndarray, rel_step: float = FD_REL_STEP, max_step: float = FD_MAX_STEP) -> np.ndarray:
+    """Forward-difference perturbation of each state component: ``min(rel_step * |X0_i|, max_step)``.
+
+    A component that is exactly zero would get a zero step; it gets ``max_step`` instead.
+
+    Notes
+    -----
+    Christian et al. section III.B: "the step size is estimated as a 0.01% of the state variable being perturbed
+    or 1e-4, whichever is smaller".
+    """
+    X0 = np.asarray(X0, dtype=float)
+    h = np.minimum(rel_step * np.abs(X0), max_step)
+    return np.where(h > 0.0, h, max_step)
+
+
+def stm_finite_difference(
+    propagate: Callable[[float, float, np.ndarray], np.ndarray],
+    t0: float,
+    t1: float,
+    X0: np.ndarray,
+    *,
+    rel_step: float = FD_REL_STEP,
+    max_step: float = FD_MAX_STEP,
+    batched: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """State and state transition matrix Phi(t1, t0) by forward finite differences (Christian Eq. 12).
+
+    Parameters
+    ----------
+    propagate : callable
+        ``propagate(t0, t1, X0) -> X1``. With ``batched=True`` it must accept a stack ``(k, n)`` of initial states
+        and return ``(k, n)``; integrating the reference and the n perturbed states as one system makes an
+        adaptive integrator take the same steps for all of them, so its truncation error cancels in the
+        differences (strongly recommended for steps as small as the paper's).
+    t0, t1 : float
+        Start and end time, s.
+    X0 : array (n,)
+        Reference state at ``t0`` (state units).
+    rel_step, max_step : float
+        Step rule of :func:`fd_step_sizes`.
+    batched : bool
+        Whether ``propagate`` accepts a stack of states.
+
+    Returns
+    -------
+    X1 : array (n,)
+        Reference state at ``t1``.
+    Phi : array (n, n)
+        ``Phi[i, j] = dX1_i / dX0_j``.
+    """
+    X0 = np.asarray(X0, dtype=float)
+    n = X0.size
+    h = fd_step_sizes(X0, rel_step, max_step)
+    stack = np.vstack([X0, X0 + np.diag(h)])  # row 0 reference, row j+1 perturbed in component j
+    if batched:
+        out = np.asarray(propagate(t0, t1, stack), dtype=float)
+    else:
+        out = np.array([propagate(t0, t1, row) for row in stack], dtype=float)
+    X1 = out[0]
+    Phi = ((out[1:] - X1) / h[:, None]).T
+    return X1, Phi.reshape(n, n)
+
+
+def stm_variational(
+    f: Callable[[float, np.ndarray], np.ndarray],
+    jac: Callable[[float, np.ndarray], np.ndarray],
+    t0: float,
+    t1: float,
+    X0: np.ndarray,
+    *,
+    breakpoints: Sequence[float] = (),
+    method: str = "RK45",
+    rtol: float = 1e-10,
+    atol: float | np.ndarray = 1e-10,
+) -> tuple[np.ndarray, np.ndarray]:
+    """State and state transition matrix by integrating dX/dt = f(t, X), dPhi/dt = F(t, X) Phi, Phi(t0) = I.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(t, X) -> dX/dt`` for one state ``(n,)``.
+    jac : callable
+        ``jac(t, X) -> F (n, n)``, the Jacobian df/dX (analytic, e.g. of Christian Eq. 1-6).
+    t0, t1 : float
+        Start and end time, s (``t1 >= t0``).
+    X0 : array (n,)
+        State at ``t0``.
+    breakpoints : sequence of float
+        Times where f is discontinuous (flight-segment boundaries); the integration restarts there. A
+        discontinuity at a fixed *time* needs no jump in Phi.
+    method, rtol, atol
+        Passed to :func:`scipy.integrate.solve_ivp`. ``atol`` may be a length-n array (it is applied to the
+        state; the Phi part uses its smallest entry scaled by nothing, Phi being dimension-mixed).
+
+    Returns
+    -------
+    X1 : array (n,)
+    Phi : array (n, n)
+    """
+    X0 = np.asarray(X0, dtype=float)
+    n = X0.size
+
+    def rhs(t, y):
+        X = y[:n]
+        Phi = y[n:].reshape(n, n)
+        return np.concatenate([f(t, X), (jac(t, X) @ Phi).ravel()])
+
+    atol_vec = np.concatenate([np.broadcast_to(np.asarray(atol, float), (n,)),
+                               np.full(n * n, float(np.min(atol)))])
+    y = np.concatenate([X0, np.eye(n).ravel()])
+    for a, b in _pieces(t0, t1, breakpoints):
+        sol = solve_ivp(rhs, (a, b), y, method=method, rtol=rtol, atol=atol_vec)
+        if not sol.success:
+            raise RuntimeError(f"variational STM integration failed on [{a}, {b}] s: {sol.message}")
+        y = sol.y[:, -1]
+    return y[:n].copy(), y[n:].reshape(n, n).copy()
+
+
+def _pieces(t0: float, t1: float, breakpoints: Sequence[float]) -> list[tuple[float, float]]:
+    inner = sorted(b for b in breakpoints if t0 < b < t1)
+    edges = [t0, *inner, t1]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Covariance algebra (Eq. 21, 22, 24)
+# --------------------------------------------------------------------------------------------------------------
+def kalman_gain(P: np.ndarray, H: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman gain K = P H^T (H P H^T + R)^-1 (Christian Eq. 22) and the innovation covariance S = H P H^T + R.
+
+    Solved with a Cholesky factorisation of S (no explicit inverse).
+    """
+    PHt = P @ H.T
+    S = H @ PHt + R
+    S = 0.5 * (S + S.T)
+    K = _solve_psd(S, PHt.T).T
+    return K, S
+
+
+def _solve_psd(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Solve A Y = B for symmetric positive-definite A (Cholesky), falling back to least squares when A is
+    numerically singular (e.g. a state made exactly known)."""
+    try:
+        return cho_solve(cho_factor(A), B)
+    except LinAlgError:
+        return np.linalg.lstsq(A, B, rcond=None)[0]
+
+
+def joseph_update(P: np.ndarray, K: np.ndarray, H: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Joseph-form covariance update P+ = (I - K H) P (I - K H)^T + K R K^T (Christian Eq. 21).
+
+    Symmetric and positive semi-definite for *any* gain K (not only the optimal one), which is why it is used
+    here; the result is symmetrised against round-off.
+    """
+    A = np.eye(P.shape[0]) - K @ H
+    Pp = A @ P @ A.T + K @ R @ K.T
+    return 0.5 * (Pp + Pp.T)
+
+
+def predict_covariance(P: np.ndarray, Phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Time update P- = Phi P+ Phi^T + Q (Christian Eq. 24), symmetrised."""
+    Pm = Phi @ P @ Phi.T + Q
+    return 0.5 * (Pm + Pm.T)
+
+
+def process_noise(q_diag: Sequence[float], dt_s: float, Phi: np.ndarray, mode: str = "spectral_density") -> np.ndarray:
+    """Process-noise covariance Q_k of one step (Christian Eq. 18, 24).
+
+    Parameters
+    ----------
+    q_diag : sequence of float, length n
+        ``mode="spectral_density"``: diagonal of the continuous white-noise spectral density Q_c, in
+        (state unit)^2 / s; ``mode="per_step"``: diagonal of Q_k itself, in (state unit)^2, added at every epoch.
+    dt_s : float
+        Step length, s.
+    Phi : array (n, n)
+        State transition matrix of the step.
+    mode : {"spectral_density", "per_step"}
+
+    Returns
+    -------
+    Q : array (n, n)
+
+    Notes
+    -----
+    For a spectral density, Q_k = int_0^dt Phi(t1, tau) Q_c Phi(t1, tau)^T dtau is evaluated with the
+    trapezoidal rule, (Phi Q_c Phi^T + Q_c) dt / 2, accurate to second order in dt.
+    """
+    q = np.diag(np.asarray(q_diag, dtype=float))
+    if mode == "per_step":
+        return q
+    if mode != "spectral_density":
+        raise ValueError(f"process noise mode must be 'spectral_density' or 'per_step'; got {mode!r}")
+    Q = 0.5 * dt_s * (Phi @ q @ Phi.T + q)
+    return 0.5 * (Q + Q.T)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Measurement update (Eq. 20-22), iterated option
+# --------------------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class UpdateResult:
+    """Outcome of one measurement update.
+
+    Attributes
+    ----------
+    X, P : posterior state (n,) and covariance (n, n)
+    z, h_prior : the measurement (m,) and its prediction h(X^-) at the prior
+    innovation : z - h(X^-), (m,)
+    S : innovation covariance H P^- H^T + R at the prior, (m, m)
+    nis : normalised innovation squared, innovation^T S^-1 innovation (chi-square with m degrees of freedom
+        for a consistent filter)
+    iterations : number of linearisations used
+    """
+
+    X: np.ndarray
+    P: np.ndarray
+    z: np.ndarray
+    h_prior: np.ndarray
+    innovation: np.ndarray
+    S: np.ndarray
+    nis: float
+    iterations: int
+
+
+def ekf_update(
+    X_prior: np.ndarray,
+    P_prior: np.ndarray,
+    z: np.ndarray,
+    h: Callable[[np.ndarray], np.ndarray],
+    H: Callable[[np.ndarray], np.ndarray],
+    R: np.ndarray,
+    *,
+    iterations: int = 1,
+    tol: float = 0.0,
+) -> UpdateResult:
+    """Extended Kalman measurement update (Christian Eq. 20-22), optionally iterated (NewSTEP-like IEKF).
+
+    Parameters
+    ----------
+    X_prior : array (n,)
+        Prior state estimate X^- (full state, not the deviation).
+    P_prior : array (n, n)
+        Prior covariance P^-.
+    z : array (m,)
+        Measurement.
+    h, H : callable
+        ``h(X) -> (m,)`` predicted measurement and ``H(X) -> (m, n)`` its Jacobian.
+    R : array (m, m)
+        Measurement noise covariance.
+    iterations : int
+        1 = standard EKF; > 1 relinearises about the latest estimate (Gauss-Newton IEKF, see module notes).
+    tol : float
+        Stop iterating when the change of the estimate, normalised by the prior sigma, is below ``tol``
+        (0: always do ``iterations``).
+
+    Returns
+    -------
+    UpdateResult
+
+    Notes
+    -----
+    In deviation form (x = X - X_ref, z_dev = z - h(X_ref)) the first iterate is exactly Eq. 20,
+    x+ = x- + K (z_dev - H x-). The covariance uses the Joseph form Eq. 21 with the last iterate's H and K.
+    """
+    if iterations < 1:
+        raise ValueError("iterations must be >= 1")
+    X_prior = np.asarray(X_prior, dtype=float)
+    z = np.atleast_1d(np.asarray(z, dtype=float))
+    R = np.atleast_2d(np.asarray(R, dtype=float))
+    h0 = np.atleast_1d(np.asarray(h(X_prior), dtype=float))
+    H0 = np.atleast_2d(np.asarray(H(X_prior), dtype=float))
+    K, S = kalman_gain(P_prior, H0, R)
+    nu = z - h0
+    X = X_prior + K @ nu
+    Hi = H0
+    used = 1
+    scale = np.sqrt(np.clip(np.diag(P_prior), np.finfo(float).tiny, None))
+    for _ in range(iterations - 1):
+        Hi = np.atleast_2d(np.asarray(H(X), dtype=float))
+        Ki, _ = kalman_gain(P_prior, Hi, R)
+        X_new = X_prior + Ki @ (z - np.atleast_1d(h(X)) - Hi @ (X_prior - X))
+        K = Ki
+        used += 1
+        step = np.max(np.abs(X_new - X) / scale)
+        X = X_new
+        if tol > 0.0 and step < tol:
+            break
+    P = joseph_update(P_prior, K, Hi, R)
+    nis = float(nu @ _solve_psd(S, nu))
+    return UpdateResult(X=X, P=P, z=z, h_prior=h0, innovation=nu, S=S, nis=nis, iterations=used)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Sequential filter driver and RTS smoother
+# --------------------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Observation:
+    """One measurement of one instrument at one time.
+
+    Attributes
+    ----------
+    t : float
+        Time, s.
+    z : array (m,)
+        Measured values.
+    h, H : callable
+        ``h(t, X) -> (m,)``, ``H(t, X) -> (m, n)``.
+    R : array (m, m)
+        Noise covariance.
+    label : str
+        Instrument name (reported with the innovations).
+    names : tuple of str
+        Component names, length m.
+    """
+
+    t: float
+    z: np.ndarray
+    h: Callable[[float, np.ndarray], np.ndarray]
+    H: Callable[[float, np.ndarray], np.ndarray]
+    R: np.ndarray
+    label: str = ""
+    names: tuple = ()
+
+
+@dataclass
+class FilterResult:
+    """Output of :func:`run_filter`; arrays are indexed by epoch k = 0..N (epoch 0 is the initial state).
+
+    Attributes
+    ----------
+    t : (N+1,) epoch times, s
+    X_prior, P_prior : predicted state (N+1, n) and covariance (N+1, n, n) at each epoch (epoch 0: initial)
+    X_post, P_post : filtered state and covariance after the epoch's updates
+    Phi : (N+1, n, n); ``Phi[k]`` maps epoch k-1 to epoch k (``Phi[0] = I``)
+    innovations : list of dict, one per measurement component (keys t_s, measurement, component, z, h,
+        innovation, innovation_sigma, nis)
+    X_smooth, P_smooth : RTS-smoothed state and covariance (None unless smoothing was requested)
+    """
+
+    t: np.ndarray
+    X_prior: np.ndarray
+    P_prior: np.ndarray
+    X_post: np.ndarray
+    P_post: np.ndarray
+    Phi: np.ndarray
+    innovations: list = field(default_factory=list)
+    X_smooth: np.ndarray | None = None
+    P_smooth: np.ndarray | None = None
+
+
+def run_filter(
+    t0: float,
+    X0: np.ndarray,
+    P0: np.ndarray,
+    observations: Sequence[Observation],
+    transition: Callable[[float, float, np.ndarray], tuple[np.ndarray, np.ndarray]],
+    *,
+    q: Callable[[float, float, np.ndarray, np.ndarray], np.ndarray] | None = None,
+    extra_times: Sequence[float] = (),
+    iterations: int = 1,
+    smoother: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> FilterResult:
+    """Run the sequential EKF over time-ordered observations (Christian Fig. 2), optionally with RTS smoothing.
+
+    Parameters
+    ----------
+    t0 : float
+        Epoch of the initial state, s.
+    X0, P0 : arrays (n,), (n, n)
+        Initial state estimate and covariance.
+    observations : sequence of Observation
+        Any order; sorted by time here (stable, so simultaneous measurements keep their order and are
+        processed one after another, which equals a stacked update for uncorrelated instruments).
+    transition : callable
+        ``transition(t_a, t_b, X_a) -> (X_b, Phi(t_b, t_a))``, e.g. built on :func:`stm_finite_difference` or
+        :func:`stm_variational`.
+    q : callable, optional
+        ``q(t_a, t_b, X_a, Phi) -> Q_k``; None means no process noise.
+    extra_times : sequence of float
+        Further epochs without measurements (output grid), s; times <= t0 are ignored.
+    iterations : int
+        Linearisations per update (1 = EKF).
+    smoother : bool
+        Also run the Rauch-Tung-Striebel backward pass.
+    progress : callable, optional
+        ``progress(done, total)`` called now and then.
+
+    Returns
+    -------
+    FilterResult
+    """
+    obs = sorted(observations, key=lambda o: o.t)
+    times = np.unique(np.concatenate([[t0], [o.t for o in obs if o.t >= t0],
+                                      [t for t in extra_times if t > t0]]).astype(float))
+    N = times.size
+    n = np.asarray(X0).size
+    Xm = np.empty((N, n)); Pm = np.empty((N, n, n))
+    Xp = np.empty((N, n)); Pp = np.empty((N, n, n))
+    Phis = np.empty((N, n, n))
+    X = np.asarray(X0, dtype=float).copy()
+    P = np.asarray(P0, dtype=float).copy()
+    records: list[dict] = []
+    j = 0
+    n_obs = len(obs)
+    while j < n_obs and obs[j].t < t0:
+        j += 1
+    for k, tk in enumerate(times):
+        if k == 0:
+            Phi = np.eye(n)
+        else:
+            X, Phi = transition(times[k - 1], tk, X)
+            Q = q(times[k - 1], tk, Xm[k - 1], Phi) if q is not None else 0.0
+            P = predict_covariance(P, Phi, Q if np.ndim(Q) else np.zeros((n, n)))
+        Xm[k], Pm[k], Phis[k] = X, P, Phi
+        while j < n_obs and obs[j].t == tk:
+            o = obs[j]
+            res = ekf_update(X, P, o.z, lambda Y, o=o: o.h(o.t, Y), lambda Y, o=o: o.H(o.t, Y), o.R,
+                             iterations=iterations)
+            X, P = res.X, res.P
+            sig = np.sqrt(np.diag(res.S))
+            names = o.names or tuple(str(i) for i in range(res.z.size))
+            for i in range(res.z.size):
+                records.append(dict(t_s=float(tk), measurement=o.label, component=names[i], z=float(res.z[i]),
+                                    h=float(res.h_prior[i]), innovation=float(res.innovation[i]),
+                                    innovation_sigma=float(sig[i]), nis=res.nis))
+            j += 1
+        Xp[k], Pp[k] = X, P
+        if progress is not None and (k % 500 == 0 or k == N - 1):
+            progress(k + 1, N)
+    out = FilterResult(t=times, X_prior=Xm, P_prior=Pm, X_post=Xp, P_post=Pp, Phi=Phis, innovations=records)
+    if smoother:
+        out.X_smooth, out.P_smooth = rts_smooth(Xp, Pp, Xm, Pm, Phis)
+    return out
+
+
+def rts_smooth(
+    X_post: np.ndarray, P_post: np.ndarray, X_prior: np.ndarray, P_prior: np.ndarray, Phi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rauch-Tung-Striebel fixed-interval smoother (backward pass over the filter output).
+
+    Parameters
+    ----------
+    X_post, P_post : (N, n), (N, n, n)
+        Filtered estimates X_k^+, P_k^+.
+    X_prior, P_prior : (N, n), (N, n, n)
+        Predictions X_k^-, P_k^- (index 0 unused).
+    Phi : (N, n, n)
+        ``Phi[k]`` maps epoch k-1 to k.
+
+    Returns
+    -------
+    X_s, P_s : smoothed states (N, n) and covariances (N, n, n)
+
+    Notes
+    -----
+    C_k = P_k^+ Phi_{k+1}^T (P_{k+1}^-)^-1,
+    X_k^s = X_k^+ + C_k (X_{k+1}^s - X_{k+1}^-),
+    P_k^s = P_k^+ + C_k (P_{k+1}^s - P_{k+1}^-) C_k^T  (Rauch, Tung & Striebel 1965). For the extended filter
+    the state differences are taken in the full state, i.e. about the filter's own reference trajectory. This is
+    the "forward and backward passes" Christian et al. suggest at the end of section V.F.
+    """
+    N = X_post.shape[0]
+    Xs = X_post.copy()
+    Ps = P_post.copy()
+    for k in range(N - 2, -1, -1):
+        Pn = P_prior[k + 1]
+        A = P_post[k] @ Phi[k + 1].T
+        C = _solve_psd(0.5 * (Pn + Pn.T), A.T).T
+        Xs[k] = X_post[k] + C @ (Xs[k + 1] - X_prior[k + 1])
+        Pk = P_post[k] + C @ (Ps[k + 1] - Pn) @ C.T
+        Ps[k] = 0.5 * (Pk + Pk.T)
+    return Xs, Ps
