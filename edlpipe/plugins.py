@@ -8,6 +8,7 @@ modules are registered the same way as mission plugins and third-party plugins, 
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import sys
@@ -99,15 +100,22 @@ def load_plugin_path(path: Path) -> list:
         files, names = [path], [f"edlpipe_local_{path.stem}"]
     modules = []
     for file, name in zip(files, names):
-        if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(file.resolve()):
-            modules.append(sys.modules[name])
+        source_hash = hashlib.sha256(file.read_bytes()).hexdigest()
+        cached = sys.modules.get(name)
+        if (
+            cached is not None
+            and getattr(cached, "__file__", None) == str(file.resolve())
+            and getattr(cached, "__edlpipe_source_hash__", None) == source_hash
+        ):
+            modules.append(cached)
             continue
         spec = importlib.util.spec_from_file_location(
-            name, file, submodule_search_locations=[str(file.parent)] if file.name == "__init__.py" else None
+            name, file.resolve(), submodule_search_locations=[str(file.parent)] if file.name == "__init__.py" else None
         )
         if spec is None or spec.loader is None:
             raise PluginLoadError(f"{file}: cannot import as a plugin")
         module = importlib.util.module_from_spec(spec)
+        module.__edlpipe_source_hash__ = source_hash
         sys.modules[name] = module
         try:
             spec.loader.exec_module(module)

@@ -1,0 +1,5 @@
+"""``python -m edlpipe`` = the ``edlpipe`` command."""
+
+from .cli import main
+
+main()

@@ -1,0 +1,406 @@
+"""Content-addressed Parquet cache: keys, manifests, atomic entries, per-entry locks.
+
+Layout of a cache folder::
+
+    entries/<k[:2]>/<key>/manifest.json     written last; lists every file with its size and SHA-256
+    entries/<k[:2]>/<key>/<dataset>.parquet one per output slot; schema metadata carries units and provenance
+    entries/<k[:2]>/<key>/artifacts/...     files a stage handed over (e.g. PNG plots)
+    tmp/                                    entries being written (renamed into entries/ when complete)
+    locks/<key>.lock                        one lock file per entry (fcntl.flock)
+    state/<pipeline>.json                   what each stage's key was made of at its last run (for `status`)
+
+An entry counts only if its manifest parses and every file it lists exists with the recorded size and checksum;
+anything else is reported with a one-line warning, moved away and recomputed. Entries are written into ``tmp/``
+and renamed into place in one step, so a run killed at any moment leaves no entry that a later run trusts.
+Keys contain no absolute path, time stamp or host name, so a cache folder copied elsewhere gives all hits.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import importlib
+import inspect
+import json
+import os
+import shutil
+import sys
+import uuid
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Iterable, Mapping
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .units import column_units
+
+__all__ = [
+    "CACHE_FORMAT",
+    "Cache",
+    "Entry",
+    "canonical_json",
+    "sha256_file",
+    "code_hash",
+    "write_parquet",
+    "read_parquet",
+]
+
+CACHE_FORMAT = 1
+METADATA_KEY = b"edlpipe"
+
+# Framework modules are not part of a stage's code hash: editing the runner must not invalidate every entry.
+_FRAMEWORK_MODULES = {
+    "edlpipe", "edlpipe.stage", "edlpipe.models", "edlpipe.hookspecs", "edlpipe.plugins", "edlpipe.cache",
+    "edlpipe.runner", "edlpipe.pipeline", "edlpipe.errors", "edlpipe.testing", "edlpipe.units",
+}
+
+
+def canonical_json(obj: Any) -> str:
+    """Deterministic JSON (sorted keys, no whitespace); Paths and tuples are normalised."""
+    return json.dumps(_canon(obj), sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+
+def _canon(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _canon(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_canon(v) for v in obj]
+    if isinstance(obj, float):
+        return repr(obj)  # exact, and distinguishes 5 from 5.0 only via the declared type (already coerced)
+    if isinstance(obj, Path):
+        raise TypeError("absolute paths must not enter a cache key")
+    if hasattr(obj, "canonical"):
+        return _canon(obj.canonical())
+    return obj
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _package_root(name: str) -> str:
+    return name.split(".", 1)[0]
+
+
+def _module_deps(mod: ModuleType, roots: set[str]) -> set[str]:
+    deps = set()
+    for obj in vars(mod).values():
+        if isinstance(obj, ModuleType):
+            name = obj.__name__
+        else:
+            name = getattr(obj, "__module__", None)
+            if not isinstance(name, str) or not (inspect.isfunction(obj) or inspect.isclass(obj)):
+                continue
+        if _package_root(name) in roots and name not in _FRAMEWORK_MODULES:
+            deps.add(name)
+    return deps
+
+
+def _module_source(mod: ModuleType) -> bytes:
+    """The module's source as on disk (the file, not linecache, so an edit is seen at once)."""
+    file = getattr(mod, "__file__", None)
+    if file and file.endswith(".py"):
+        try:
+            return Path(file).read_bytes()
+        except OSError:
+            pass
+    try:
+        return inspect.getsource(mod).encode()
+    except (OSError, TypeError):
+        return mod.__name__.encode()
+
+
+def code_hash(objs: Iterable[Any], extra_modules: Iterable[str] = ()) -> str:
+    """Hash of the source of the modules defining ``objs`` and of the package-local modules they import,
+    transitively (the edlpipe framework modules excluded). An edit anywhere in that code changes the hash."""
+    start = set(extra_modules)
+    roots = {"edlpipe"}
+    for obj in objs:
+        name = getattr(obj, "__module__", None)
+        if name:
+            start.add(name)
+            roots.add(_package_root(name))
+    seen: set[str] = set()
+    stack = sorted(start)
+    while stack:
+        name = stack.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        mod = sys.modules.get(name) or importlib.import_module(name)
+        stack.extend(sorted(_module_deps(mod, roots) - seen))
+    h = hashlib.sha256()
+    for name in sorted(seen):
+        mod = sys.modules[name]
+        h.update(name.encode() + b"\0" + _module_source(mod) + b"\0")
+    return h.hexdigest()
+
+
+def write_parquet(df: pd.DataFrame, path: Path, provenance: Mapping[str, Any]) -> None:
+    """Write ``df`` with units, ``attrs['meta']`` and provenance in the schema metadata."""
+    units = column_units(df.columns, df.attrs.get("units"))
+    meta = {"units": units, "meta": df.attrs.get("meta", {}), "provenance": dict(provenance)}
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    md = dict(table.schema.metadata or {})
+    md[METADATA_KEY] = json.dumps(meta, default=_json_default).encode()
+    table = table.replace_schema_metadata(md)
+    pq.write_table(table, path)
+
+
+def _json_default(obj):
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def read_parquet(path: Path) -> pd.DataFrame:
+    """Read a cached dataset and restore ``attrs['units']``, ``attrs['meta']`` and ``attrs['provenance']``."""
+    table = pq.read_table(path)
+    df = table.to_pandas()
+    raw = (table.schema.metadata or {}).get(METADATA_KEY)
+    if raw:
+        meta = json.loads(raw)
+        df.attrs["units"] = meta.get("units", {})
+        df.attrs["meta"] = meta.get("meta", {})
+        df.attrs["provenance"] = meta.get("provenance", {})
+    return df
+
+
+class Entry:
+    """A complete, verified cache entry."""
+
+    def __init__(self, path: Path, manifest: dict):
+        self.path = path
+        self.manifest = manifest
+
+    @property
+    def key(self) -> str:
+        return self.manifest["key"]
+
+    def dataset_path(self, slot: str) -> Path:
+        return self.path / self.manifest["datasets"][slot]
+
+    def artifact_paths(self) -> list[Path]:
+        return [self.path / rel for rel in self.manifest.get("artifacts", [])]
+
+    def load(self, slot: str) -> pd.DataFrame:
+        return read_parquet(self.dataset_path(slot))
+
+
+class Cache:
+    """A cache folder. All methods are safe to call from concurrent processes."""
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+        self.warnings: list[str] = []
+
+    # -- paths -------------------------------------------------------------------------------------------
+    def entry_dir(self, key: str) -> Path:
+        return self.root / "entries" / key[:2] / key
+
+    def _ensure(self) -> None:
+        for sub in ("entries", "tmp", "locks", "state"):
+            (self.root / sub).mkdir(parents=True, exist_ok=True)
+
+    # -- locking -----------------------------------------------------------------------------------------
+    @contextlib.contextmanager
+    def lock(self, key: str):
+        """Exclusive lock on one entry, held while it is checked, computed and written."""
+        self._ensure()
+        with open(self.root / "locks" / f"{key}.lock", "a+") as fh:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+    # -- lookup ------------------------------------------------------------------------------------------
+    def lookup(self, key: str, *, quarantine: bool = True) -> Entry | None:
+        """Return the verified entry for ``key``, or None. A damaged entry is moved away with a warning."""
+        path = self.entry_dir(key)
+        if not path.exists():
+            return None
+        problem = self._verify(path, key)
+        if problem is None:
+            return Entry(path, json.loads((path / "manifest.json").read_text()))
+        self.warnings.append(f"cache entry {key[:12]} is invalid ({problem}); recomputing")
+        if quarantine:
+            self._discard(path)
+        return None
+
+    def _verify(self, path: Path, key: str) -> str | None:
+        mpath = path / "manifest.json"
+        try:
+            manifest = json.loads(mpath.read_text())
+        except FileNotFoundError:
+            return "manifest missing"
+        except (OSError, ValueError):
+            return "manifest unreadable"
+        if manifest.get("key") != key or manifest.get("format") != CACHE_FORMAT or not manifest.get("complete"):
+            return "manifest incomplete or for another key"
+        for rel, info in manifest.get("files", {}).items():
+            fpath = path / rel
+            try:
+                if fpath.stat().st_size != info["size"]:
+                    return f"{rel} has the wrong size"
+            except FileNotFoundError:
+                return f"{rel} missing"
+            if sha256_file(fpath) != info["sha256"]:
+                return f"{rel} checksum mismatch"
+        return None
+
+    def _discard(self, path: Path) -> None:
+        self._ensure()
+        trash = self.root / "tmp" / f"trash-{uuid.uuid4().hex}"
+        try:
+            os.rename(path, trash)
+        except OSError:
+            return
+        shutil.rmtree(trash, ignore_errors=True)
+
+    # -- writing -----------------------------------------------------------------------------------------
+    def write(
+        self,
+        key: str,
+        datasets: Mapping[str, pd.DataFrame],
+        artifacts: Mapping[str, bytes],
+        provenance: Mapping[str, Any],
+    ) -> Entry:
+        """Write a complete entry atomically (caller holds the lock) and return it."""
+        self._ensure()
+        tmp = self.root / "tmp" / f"{key}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        tmp.mkdir(parents=True)
+        try:
+            files: dict[str, dict] = {}
+            names: dict[str, str] = {}
+            for slot, df in datasets.items():
+                rel = f"{slot}.parquet"
+                write_parquet(df, tmp / rel, {**provenance, "slot": slot})
+                names[slot] = rel
+            art_rel = []
+            for fname, data in artifacts.items():
+                rel = f"artifacts/{fname}"
+                (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+                (tmp / rel).write_bytes(data)
+                art_rel.append(rel)
+            for rel in list(names.values()) + art_rel:
+                fpath = tmp / rel
+                files[rel] = {"size": fpath.stat().st_size, "sha256": sha256_file(fpath)}
+            manifest = {
+                "format": CACHE_FORMAT,
+                "key": key,
+                "datasets": names,
+                "artifacts": art_rel,
+                "files": files,
+                "provenance": dict(provenance),
+                "complete": True,
+            }
+            _write_text_atomic(tmp / "manifest.json", json.dumps(manifest, indent=1, default=_json_default))
+            _fsync_dir(tmp)
+            final = self.entry_dir(key)
+            final.parent.mkdir(parents=True, exist_ok=True)
+            if final.exists():
+                self._discard(final)
+            os.rename(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return Entry(final, manifest)
+
+    # -- state (for `status`) ----------------------------------------------------------------------------
+    def state_path(self, pipeline: str) -> Path:
+        return self.root / "state" / f"{pipeline}.json"
+
+    def read_state(self, pipeline: str) -> dict:
+        try:
+            return json.loads(self.state_path(pipeline).read_text())
+        except (FileNotFoundError, ValueError):
+            return {}
+
+    def update_state(self, pipeline: str, stage_id: str, record: dict) -> None:
+        self._ensure()
+        with self.lock(f"state-{pipeline}"):
+            state = self.read_state(pipeline)
+            state[stage_id] = record
+            _write_text_atomic(self.state_path(pipeline), json.dumps(state, indent=1, sort_keys=True))
+
+    # -- housekeeping ------------------------------------------------------------------------------------
+    def entries(self) -> list[tuple[str, Path]]:
+        base = self.root / "entries"
+        if not base.exists():
+            return []
+        return [(p.name, p) for sub in sorted(base.iterdir()) if sub.is_dir() for p in sorted(sub.iterdir())]
+
+    def manifest_of(self, path: Path) -> dict:
+        try:
+            return json.loads((path / "manifest.json").read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def remove(self, key: str) -> None:
+        with self.lock(key):
+            path = self.entry_dir(key)
+            if path.exists():
+                self._discard(path)
+
+    def clean_tmp(self) -> int:
+        """Remove leftovers of killed runs from tmp/ (only ones no live process is writing)."""
+        n = 0
+        tmp = self.root / "tmp"
+        if not tmp.exists():
+            return 0
+        for p in tmp.iterdir():
+            parts = p.name.split("-")
+            pid = int(parts[1]) if len(parts) >= 3 and parts[1].isdigit() else None
+            if pid is not None and _pid_alive(pid) and pid != os.getpid():
+                continue
+            shutil.rmtree(p, ignore_errors=True)
+            n += 1
+        return n
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:6]}.tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

@@ -1,0 +1,58 @@
+"""The ``edlpipe`` command line (click). One module per command."""
+
+from __future__ import annotations
+
+import sys
+import traceback
+
+import click
+
+from ..errors import EdlpipeError, StageFailed
+
+__all__ = ["cli", "main"]
+
+
+class _Group(click.Group):
+    """Turns user-facing errors into one line each on stderr and their exit code (traceback with --debug)."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except EdlpipeError as exc:
+            debug = bool(ctx.obj and ctx.obj.get("debug"))
+            if debug:
+                tb = getattr(exc, "traceback", None) or traceback.format_exc()
+                click.echo(tb, err=True)
+            for line in str(exc).splitlines() or [type(exc).__name__]:
+                click.echo(f"error: {line}", err=True)
+            if isinstance(exc, StageFailed) and not debug:
+                click.echo("(run with edlpipe --debug ... for a traceback)", err=True)
+            ctx.exit(exc.exit_code)
+
+
+@click.group(cls=_Group)
+@click.option("--debug", is_flag=True, envvar="EDLPIPE_DEBUG", help="Show Python tracebacks for errors.")
+@click.version_option(package_name="edlpipe")
+@click.pass_context
+def cli(ctx: click.Context, debug: bool) -> None:
+    """Reconstruct entry, descent and landing trajectories and atmospheres from flight telemetry."""
+    ctx.ensure_object(dict)
+    ctx.obj["debug"] = debug
+
+
+def _register() -> None:
+    from . import clean, export, plugins, run, show, status, validate
+
+    for mod in (run, validate, status, show, export, plugins, clean):
+        cli.add_command(mod.command)
+
+
+_register()
+
+
+def main() -> None:  # console-script entry point
+    cli.main(prog_name="edlpipe")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

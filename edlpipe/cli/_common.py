@@ -1,0 +1,17 @@
+"""Options shared by several commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+pipeline_argument = click.argument(
+    "pipeline", type=click.Path(dir_okay=False, path_type=Path), metavar="PIPELINE"
+)
+cache_dir_option = click.option(
+    "--cache-dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Cache folder (default: $EDLPIPE_CACHE_DIR, else .edlpipe-cache/ beside the pipeline file).",
+)

@@ -1,0 +1,46 @@
+"""``edlpipe plugins``: every registered stage and model, where it comes from, and its parameters."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..pipeline import read_pipeline_file
+from ..plugins import make_plugin_manager
+from ..runner import collect_registry
+from ..stage import REQUIRED
+
+
+def _fmt_param(p) -> str:
+    default = "required" if p.default is REQUIRED else f"default {p.default!r}"
+    unit = f" [{p.unit}]" if p.unit else ""
+    doc = f" - {p.doc}" if p.doc else ""
+    return f"      {p.name}: {p.type}{unit}, {default}{doc}"
+
+
+@click.command("plugins")
+@click.option("--pipeline", "pipeline", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Also load the plugin_paths of this pipeline file.")
+def command(pipeline: Path | None) -> None:
+    """List every registered stage and model with its origin and parameters."""
+    paths = read_pipeline_file(pipeline).plugin_paths if pipeline else ()
+    pm = make_plugin_manager(paths)
+    stages, origins, models = collect_registry(pm)
+    click.echo("stages:")
+    for name in sorted(stages):
+        st = stages[name]
+        ins = ", ".join(i.name + ("?" if i.optional else "") for i in st.inputs) or "-"
+        click.echo(f"  {name}  (from {origins[name]}, version {st.version})  inputs: {ins}  "
+                   f"outputs: {', '.join(st.outputs)}")
+        if st.doc:
+            click.echo(f"    {st.doc}")
+        for p in st.params:
+            click.echo(_fmt_param(p))
+    click.echo("models:")
+    for spec in models.all():
+        click.echo(f"  {spec.kind}:{spec.name}  (from {models.origin(spec.kind, spec.name)}, version {spec.version})")
+        if spec.doc:
+            click.echo(f"    {spec.doc}")
+        for p in spec.params:
+            click.echo(_fmt_param(p))

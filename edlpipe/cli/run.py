@@ -1,0 +1,85 @@
+"""``edlpipe run``: run a pipeline, reusing cached stages."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from ..runner import Reporter, Session, StageResult
+from ._common import cache_dir_option, pipeline_argument
+
+_ALL = "\0all"
+
+
+class _CliReporter(Reporter):
+    def __init__(self) -> None:
+        self._tty = sys.stderr.isatty()
+        self._bar_shown = False
+
+    def stage_start(self, stage_id, index, total):
+        click.echo(f"[{index + 1}/{total}] {stage_id} ...", err=True)
+
+    def stage_progress(self, stage_id, done, total, label):
+        if not self._tty or not total:
+            return
+        width = 30
+        frac = max(0.0, min(1.0, done / total))
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        click.echo(f"\r    [{bar}] {frac:6.1%} {label}"[:100], err=True, nl=False)
+        self._bar_shown = True
+
+    def stage_done(self, result: StageResult):
+        if self._bar_shown:
+            click.echo("", err=True)
+            self._bar_shown = False
+        click.echo(f"      {result.name}: {result.status} ({result.seconds:.2f} s)", err=True)
+
+    def warning(self, message):
+        click.echo(f"warning: {message}", err=True)
+
+
+@click.command("run")
+@pipeline_argument
+@cache_dir_option
+@click.option("--force", "force", multiple=True, is_flag=False, flag_value=_ALL, metavar="[STAGE]",
+              help="Recompute STAGE even if cached (repeatable); without a name, recompute every stage.")
+@click.option("--until", default=None, metavar="STAGE", help="Run STAGE and what it depends on, nothing after.")
+@click.option("--summary-json", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write a JSON summary of the run to FILE.")
+def command(pipeline: Path, cache_dir, force, until, summary_json) -> None:
+    """Run PIPELINE in dependency order; unchanged stages are loaded from the cache."""
+    session = Session(pipeline, cache_dir)
+    forced = True if _ALL in force else [f for f in force if f != _ALL]
+    results = session.run(force=forced, until=until, reporter=_CliReporter())
+    _print_summary(session.pipeline.name, results)
+    if summary_json:
+        doc = {
+            "pipeline": session.pipeline.name,
+            "stages": [
+                {
+                    "name": r.name,
+                    "status": r.status,
+                    "seconds": round(r.seconds, 6),
+                    "outputs": {ds: str(p) for ds, p in r.outputs.items()},
+                }
+                for r in results
+            ],
+        }
+        summary_json.parent.mkdir(parents=True, exist_ok=True)
+        summary_json.write_text(json.dumps(doc, indent=2) + "\n")
+
+
+def _print_summary(name: str, results: list[StageResult]) -> None:
+    width = max([len(r.name) for r in results] + [5])
+    click.echo(f"pipeline {name}: {len(results)} stages, "
+               f"{sum(r.status == 'ran' for r in results)} ran, {sum(r.status == 'cached' for r in results)} cached")
+    click.echo(f"{'stage':<{width}}  {'status':<6}  {'seconds':>8}  outputs")
+    for r in results:
+        outs = ", ".join(sorted(r.outputs))
+        click.echo(f"{r.name:<{width}}  {r.status:<6}  {r.seconds:8.2f}  {outs}")
+        for art in r.artifacts:
+            click.echo(f"{'':<{width}}  {'':<6}  {'':>8}  artifact: {art}")
+    click.echo(f"total {sum(r.seconds for r in results):.2f} s")

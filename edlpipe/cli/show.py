@@ -1,0 +1,33 @@
+"""``edlpipe show``: schema (with units), row count and head of a cached dataset."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+import pandas as pd
+
+from ..runner import Session
+from ._common import cache_dir_option, pipeline_argument
+
+
+@click.command("show")
+@pipeline_argument
+@click.argument("dataset")
+@cache_dir_option
+@click.option("--rows", "-n", default=5, show_default=True, help="Rows of the head to print.")
+def command(pipeline: Path, dataset: str, cache_dir, rows: int) -> None:
+    """Print DATASET of PIPELINE: columns with dtypes and units, row count, first rows."""
+    session = Session(pipeline, cache_dir)
+    df = session.load_dataset(dataset)
+    units = df.attrs.get("units", {})
+    click.echo(f"dataset {dataset}: {len(df)} rows, {len(df.columns)} columns")
+    width = max([len(str(c)) for c in df.columns] + [6])
+    for col in df.columns:
+        click.echo(f"  {str(col):<{width}}  {str(df[col].dtype):<10}  {units.get(str(col), '') or '-'}")
+    meta = df.attrs.get("meta")
+    if meta:
+        click.echo("meta: " + json.dumps(meta, default=str)[:500])
+    with pd.option_context("display.width", 160, "display.max_columns", 20):
+        click.echo(df.head(rows).to_string(index=False))

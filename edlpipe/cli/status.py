@@ -1,0 +1,23 @@
+"""``edlpipe status``: which stages are cached, which are stale and why."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..runner import Session
+from ._common import cache_dir_option, pipeline_argument
+
+
+@click.command("status")
+@pipeline_argument
+@cache_dir_option
+def command(pipeline: Path, cache_dir) -> None:
+    """For each stage of PIPELINE: cached, or stale and why."""
+    session = Session(pipeline, cache_dir)
+    rows = session.status()
+    width = max(len(r[0]) for r in rows)
+    for stage_id, state, reasons in rows:
+        why = f"  ({'; '.join(reasons)})" if reasons else ""
+        click.echo(f"{stage_id:<{width}}  {state}{why}")

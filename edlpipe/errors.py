@@ -1,0 +1,40 @@
+"""Exceptions that the CLI turns into one-line messages and exit codes (no traceback unless --debug)."""
+
+from __future__ import annotations
+
+__all__ = ["EdlpipeError", "ValidationError", "DataError", "StageFailed", "NotCachedError"]
+
+
+class EdlpipeError(Exception):
+    """Base class of user-facing errors."""
+
+    exit_code = 1
+
+
+class ValidationError(EdlpipeError):
+    """The pipeline file (or a plugin it names) is invalid; ``problems`` holds every problem, one line each."""
+
+    exit_code = 2
+
+    def __init__(self, problems):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+class DataError(EdlpipeError, ValueError):
+    """Input data do not have the expected form. Raise it from readers and stages with a message naming the
+    file, the field and what was expected."""
+
+    exit_code = 2
+
+
+class StageFailed(EdlpipeError):
+    """A stage raised while computing; nothing of it is left in the cache."""
+
+    def __init__(self, message: str, exit_code: int = 1):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+class NotCachedError(EdlpipeError):
+    """A dataset was asked for that has no valid cache entry yet."""

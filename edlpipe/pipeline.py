@@ -1,0 +1,376 @@
+"""Pipeline files (TOML) -> a validated DAG of stage nodes. No data I/O here.
+
+A pipeline file::
+
+    [pipeline]
+    name = "pathfinder"
+    description = "..."
+    plugin_paths = ["local_plugins/my_sensor.py"]   # optional, relative to this file
+
+    [constants]                 # optional mission constants; a stage parameter not set in its own table
+    landing_radius_m = 3389715.0  # takes the same-named constant, then its declared default
+
+    [stages.despike]            # stage id
+    uses = "despike"            # registered stage name (default: the id)
+    inputs = { accel = "accel_raw" }      # input slot -> dataset (default: dataset named like the slot)
+    outputs = { accel = "accel_clean" }   # output slot -> dataset (default: the slot name)
+    window_s = 0.5              # every other key is a parameter of the stage
+
+Validation collects **every** problem and reports them together, one line each, naming the file, the stage and
+the field.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from .errors import ValidationError
+from .models import ModelRegistry, validate_options
+from .stage import ParamError, Stage
+
+__all__ = ["PipelineFile", "StageNode", "ModelRef", "Pipeline", "read_pipeline_file", "resolve_pipeline"]
+
+_TOP_KEYS = {"pipeline", "constants", "stages"}
+_PIPELINE_KEYS = {"name", "description", "plugin_paths"}
+_NODE_KEYS = {"uses", "inputs", "outputs", "description"}
+
+
+@dataclass(frozen=True)
+class PipelineFile:
+    """The parsed, not yet validated, pipeline file."""
+
+    path: Path
+    data: dict
+    plugin_paths: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class ModelRef:
+    """A resolved reference to a registered model with validated options."""
+
+    kind: str
+    name: str
+    options: dict
+
+    def canonical(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "options": self.options}
+
+
+@dataclass
+class StageNode:
+    """One stage of a pipeline, with its wiring and validated parameters."""
+
+    id: str
+    stage: Stage
+    inputs: dict[str, str]
+    outputs: dict[str, str]
+    params: dict[str, Any]
+    """Validated values; ``path`` parameters hold absolute Paths, model parameters hold ModelRef (or lists)."""
+    param_sources: dict[str, str] = field(default_factory=dict)
+    """Where each parameter value came from: "pipeline", "constants" or "default"."""
+    upstream: dict[str, str] = field(default_factory=dict)
+    """Input slot -> id of the producing node."""
+
+    @property
+    def file_params(self) -> dict[str, Path]:
+        return {
+            p.name: self.params[p.name]
+            for p in self.stage.params
+            if p.type == "path" and self.params.get(p.name) is not None
+        }
+
+
+@dataclass
+class Pipeline:
+    path: Path
+    name: str
+    description: str
+    constants: dict
+    nodes: list[StageNode]
+    """In dependency (topological) order."""
+    producers: dict[str, tuple[str, str]]
+    """Dataset name -> (node id, output slot)."""
+
+    def node(self, node_id: str) -> StageNode:
+        for n in self.nodes:
+            if n.id == node_id:
+                return n
+        raise KeyError(node_id)
+
+    def ancestors(self, node_id: str) -> set[str]:
+        """Ids of every node ``node_id`` depends on (not including itself)."""
+        seen: set[str] = set()
+        stack = list(self.node(node_id).upstream.values())
+        while stack:
+            nid = stack.pop()
+            if nid not in seen:
+                seen.add(nid)
+                stack.extend(self.node(nid).upstream.values())
+        return seen
+
+    def downstream(self, node_id: str) -> set[str]:
+        out: set[str] = set()
+        changed = True
+        frontier = {node_id}
+        while changed:
+            changed = False
+            for n in self.nodes:
+                if n.id not in out and frontier & set(n.upstream.values()):
+                    out.add(n.id)
+                    frontier.add(n.id)
+                    changed = True
+        return out
+
+
+def read_pipeline_file(path: Path) -> PipelineFile:
+    """Parse the TOML and the plugin paths (needed before plugins can be loaded). Raises ValidationError."""
+    path = Path(path)
+    label = _label(path)
+    if not path.exists():
+        raise ValidationError([f"{label}: pipeline file not found"])
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ValidationError([f"{label}: invalid TOML: {exc}"]) from None
+    except UnicodeDecodeError:
+        raise ValidationError([f"{label}: not a UTF-8 text file"]) from None
+    problems = []
+    paths: list[Path] = []
+    section = data.get("pipeline", {})
+    if isinstance(section, dict):
+        raw = section.get("plugin_paths", [])
+        if not isinstance(raw, list) or not all(isinstance(p, str) for p in raw):
+            problems.append(f"{label}: [pipeline] plugin_paths must be a list of strings; got {raw!r}")
+        else:
+            for p in raw:
+                full = (path.parent / p).resolve()
+                if not full.exists():
+                    problems.append(f"{label}: [pipeline] plugin_paths: {p} does not exist")
+                else:
+                    paths.append(full)
+    if problems:
+        raise ValidationError(problems)
+    return PipelineFile(path=path.resolve(), data=data, plugin_paths=tuple(paths))
+
+
+def resolve_pipeline(
+    pfile: PipelineFile, stages: Mapping[str, Stage], models: ModelRegistry
+) -> Pipeline:
+    """Validate a parsed pipeline against the registered stages and models; build the DAG.
+
+    Raises
+    ------
+    ValidationError
+        With every problem found, one line each.
+    """
+    label = _label(pfile.path)
+    data = pfile.data
+    problems: list[str] = []
+
+    for key in data:
+        if key not in _TOP_KEYS:
+            problems.append(f"{label}: unknown top-level table [{key}]{_suggest(key, _TOP_KEYS)}")
+    section = data.get("pipeline")
+    name = ""
+    description = ""
+    if not isinstance(section, dict):
+        problems.append(f"{label}: missing [pipeline] table with name = \"...\"")
+    else:
+        for key in section:
+            if key not in _PIPELINE_KEYS:
+                problems.append(f"{label}: [pipeline] unknown key {key!r}{_suggest(key, _PIPELINE_KEYS)}")
+        name = section.get("name", "")
+        if not isinstance(name, str) or not name.strip():
+            problems.append(f"{label}: [pipeline] name must be a non-empty string; got {name!r}")
+            name = ""
+        description = section.get("description", "") if isinstance(section.get("description", ""), str) else ""
+    constants = data.get("constants", {})
+    if not isinstance(constants, dict):
+        problems.append(f"{label}: [constants] must be a table; got {constants!r}")
+        constants = {}
+    raw_stages = data.get("stages")
+    if not isinstance(raw_stages, dict) or not raw_stages:
+        problems.append(f"{label}: no stages: add at least one [stages.<id>] table")
+        raw_stages = {}
+
+    nodes: list[StageNode] = []
+    for node_id, entry in raw_stages.items():
+        where = f"{label}: [stages.{node_id}]"
+        if not isinstance(entry, dict):
+            problems.append(f"{where} must be a table; got {entry!r}")
+            continue
+        uses = entry.get("uses", node_id)
+        if not isinstance(uses, str) or uses not in stages:
+            hint = _suggest(str(uses), stages)
+            problems.append(f"{where} uses: unknown stage {uses!r}{hint}")
+            continue
+        stage = stages[uses]
+        node = _resolve_node(node_id, entry, stage, constants, pfile.path.parent, models, where, problems)
+        if node is not None:
+            nodes.append(node)
+
+    producers: dict[str, tuple[str, str]] = {}
+    for node in nodes:
+        for slot, ds in node.outputs.items():
+            if ds in producers:
+                other = producers[ds][0]
+                problems.append(
+                    f"{label}: [stages.{node.id}] outputs.{slot}: dataset {ds!r} is already produced by "
+                    f"[stages.{other}] (duplicate output)"
+                )
+            else:
+                producers[ds] = (node.id, slot)
+    for node in nodes:
+        for slot, ds in node.inputs.items():
+            if ds not in producers:
+                problems.append(
+                    f"{label}: [stages.{node.id}] inputs.{slot}: no stage produces dataset {ds!r}"
+                    f"{_suggest(ds, producers)}"
+                )
+            else:
+                node.upstream[slot] = producers[ds][0]
+
+    ordered = _toposort(nodes, label, problems) if not problems else nodes
+    if problems:
+        raise ValidationError(problems)
+    return Pipeline(
+        path=pfile.path, name=name, description=description, constants=dict(constants), nodes=ordered,
+        producers=producers,
+    )
+
+
+def _resolve_node(node_id, entry, stage: Stage, constants, base: Path, models: ModelRegistry, where, problems):
+    inputs_raw = entry.get("inputs", {})
+    outputs_raw = entry.get("outputs", {})
+    ok = True
+    if not isinstance(inputs_raw, dict) or not all(isinstance(v, str) for v in inputs_raw.values()):
+        problems.append(f"{where} inputs must be a table of slot = \"dataset\"; got {inputs_raw!r}")
+        inputs_raw, ok = {}, False
+    if not isinstance(outputs_raw, dict) or not all(isinstance(v, str) for v in outputs_raw.values()):
+        problems.append(f"{where} outputs must be a table of slot = \"dataset\"; got {outputs_raw!r}")
+        outputs_raw, ok = {}, False
+    slots_in = stage.input_names
+    for slot in inputs_raw:
+        if slot not in slots_in:
+            problems.append(f"{where} inputs.{slot}: stage {stage.name!r} has no input {slot!r}"
+                            f"{_suggest(slot, slots_in)}; its inputs: {', '.join(slots_in) or 'none'}")
+            ok = False
+    for slot in outputs_raw:
+        if slot not in stage.outputs:
+            problems.append(f"{where} outputs.{slot}: stage {stage.name!r} has no output {slot!r}"
+                            f"{_suggest(slot, stage.outputs)}; its outputs: {', '.join(stage.outputs)}")
+            ok = False
+    inputs = {}
+    for inp in stage.inputs:
+        if inp.name in inputs_raw:
+            inputs[inp.name] = inputs_raw[inp.name]
+        elif not inp.optional:
+            inputs[inp.name] = inp.name
+    outputs = {slot: outputs_raw.get(slot, slot) for slot in stage.outputs}
+
+    given = {k: v for k, v in entry.items() if k not in _NODE_KEYS}
+    declared = {p.name: p for p in stage.params}
+    for key in given:
+        if key not in declared:
+            problems.append(f"{where} unknown parameter {key!r}{_suggest(key, declared)} for stage {stage.name!r}")
+            ok = False
+    params: dict[str, Any] = {}
+    sources: dict[str, str] = {}
+    for p in stage.params:
+        if p.name in given:
+            value, src = given[p.name], "pipeline"
+        elif p.name in constants:
+            value, src = constants[p.name], "constants"
+        elif p.required:
+            problems.append(f"{where} missing required parameter {p.name!r} ({p.expected()})")
+            ok = False
+            continue
+        else:
+            params[p.name], sources[p.name] = p.default, "default"
+            continue
+        field_where = f"{where}" if src == "pipeline" else f"{where} (from [constants])"
+        try:
+            value = p.check(value)
+        except ParamError as exc:
+            problems.append(f"{field_where} {exc}")
+            ok = False
+            continue
+        if value is not None and p.type == "path":
+            full = (base / value).resolve()
+            if not full.is_file():
+                problems.append(f"{field_where} {p.name}: file {value} not found (looked for {full})")
+                ok = False
+                continue
+            value = full
+        elif value is not None and p.type.startswith("model:"):
+            value = _model_ref(p.model_kind, value, "name", models, f"{field_where} {p.name}", problems)
+            ok = ok and value is not None
+        elif value is not None and p.type.startswith("models:"):
+            refs = [
+                _model_ref(p.model_kind, v, "model", models, f"{field_where} {p.name}[{i}]", problems)
+                for i, v in enumerate(value)
+            ]
+            ok = ok and all(r is not None for r in refs)
+            value = refs
+        params[p.name], sources[p.name] = value, src
+    if not ok:
+        return None
+    return StageNode(id=node_id, stage=stage, inputs=inputs, outputs=outputs, params=params, param_sources=sources)
+
+
+def _model_ref(kind, value, name_key, models: ModelRegistry, where, problems) -> ModelRef | None:
+    if isinstance(value, str):
+        name, options = value, {}
+    else:
+        name, options = value[name_key], {k: v for k, v in value.items() if k != name_key}
+    if not models.has(kind, name):
+        problems.append(f"{where}: {models.unknown_message(kind, name)}")
+        return None
+    try:
+        values = validate_options(models.get(kind, name).params, options, where=f"{kind} model {name}")
+    except ValueError as exc:
+        problems.extend(f"{where}: {line}" for line in str(exc).splitlines())
+        return None
+    return ModelRef(kind=kind, name=name, options=values)
+
+
+def _toposort(nodes: list[StageNode], label: str, problems: list[str]) -> list[StageNode]:
+    by_id = {n.id: n for n in nodes}
+    order: list[StageNode] = []
+    state: dict[str, int] = {}  # 1 = visiting, 2 = done
+
+    def visit(nid: str, path: list[str]) -> None:
+        if state.get(nid) == 2:
+            return
+        if state.get(nid) == 1:
+            cycle = path[path.index(nid):] + [nid]
+            msg = f"{label}: cycle between stages: {' -> '.join(cycle)}"
+            if msg not in problems:
+                problems.append(msg)
+            return
+        state[nid] = 1
+        for up in by_id[nid].upstream.values():
+            visit(up, path + [nid])
+        state[nid] = 2
+        order.append(by_id[nid])
+
+    for n in nodes:
+        visit(n.id, [])
+    return order
+
+
+def _suggest(word: str, options) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _label(path: Path) -> str:
+    """The path as the user would write it: relative to the working directory when possible."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)

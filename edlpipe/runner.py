@@ -1,0 +1,434 @@
+"""The runner: the only place that loads inputs, calls stages, saves outputs and fires lifecycle hooks.
+
+``Session`` ties a pipeline file to its plugin manager, its registered stages and models, and its cache folder.
+``Session.run`` computes each stage in dependency order unless its cache key already has a valid entry.
+
+A stage's cache key hashes (see :mod:`edlpipe.cache`): the stage name, its declared version and a hash of its
+source (and of the package-local modules it imports); its canonical parameters; the name, options, version and
+source hash of every model it uses; the content hash of every file it reads; and the keys of its input datasets.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import pandas as pd
+
+from . import __version__
+from .cache import CACHE_FORMAT, Cache, Entry, canonical_json, code_hash, sha256_file
+from .errors import DataError, EdlpipeError, StageFailed, ValidationError
+from .models import ModelRegistry, ModelSpec
+from .pipeline import ModelRef, Pipeline, StageNode, read_pipeline_file, resolve_pipeline
+from .plugins import PluginLoadError, make_plugin_manager
+from .stage import Params, Stage
+
+__all__ = ["Session", "StageResult", "Reporter", "default_cache_dir", "collect_registry"]
+
+CACHE_ENV = "EDLPIPE_CACHE_DIR"
+
+
+def default_cache_dir(pipeline_path: Path, override: str | os.PathLike | None = None) -> Path:
+    """``--cache-dir`` if given, else ``$EDLPIPE_CACHE_DIR``, else ``.edlpipe-cache/`` beside the pipeline."""
+    if override:
+        return Path(override).resolve()
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        return Path(env).resolve()
+    return Path(pipeline_path).resolve().parent / ".edlpipe-cache"
+
+
+class Reporter:
+    """Receives run events; the CLI subclasses it to print. The default does nothing."""
+
+    def stage_start(self, stage_id: str, index: int, total: int) -> None: ...
+
+    def stage_progress(self, stage_id: str, done: float, total: float | None, label: str) -> None: ...
+
+    def stage_done(self, result: "StageResult") -> None: ...
+
+    def warning(self, message: str) -> None: ...
+
+
+@dataclass
+class StageResult:
+    name: str
+    status: str  # "ran" | "cached"
+    seconds: float
+    outputs: dict[str, Path]
+    artifacts: list[Path] = field(default_factory=list)
+    key: str = ""
+
+
+def _origin(plugin: object) -> str:
+    return getattr(plugin, "__name__", type(plugin).__name__)
+
+
+def collect_registry(pm) -> tuple[dict[str, Stage], dict[str, str], ModelRegistry]:
+    """Stages (name -> Stage), their origins, and the model registry, from every registered plugin."""
+    stages: dict[str, Stage] = {}
+    origins: dict[str, str] = {}
+    problems = []
+    for impl in pm.hook.edlpipe_register_stages.get_hookimpls():
+        for st in impl.function() or []:
+            if st.name in stages:
+                problems.append(
+                    f"stage {st.name!r} registered twice ({origins[st.name]} and {_origin(impl.plugin)})"
+                )
+                continue
+            stages[st.name] = st
+            origins[st.name] = _origin(impl.plugin)
+    models = ModelRegistry()
+    for hook_name in (
+        "edlpipe_register_readers",
+        "edlpipe_register_aero_models",
+        "edlpipe_register_atmosphere_models",
+        "edlpipe_register_gravity_models",
+        "edlpipe_register_measurement_models",
+        "edlpipe_register_entry_states",
+    ):
+        for impl in getattr(pm.hook, hook_name).get_hookimpls():
+            for spec in impl.function() or []:
+                try:
+                    models.add(spec, _origin(impl.plugin))
+                except ValueError as exc:
+                    problems.append(str(exc))
+    if problems:
+        raise ValidationError(problems)
+    return stages, origins, models
+
+
+class _Context:
+    """The StageContext the runner hands a stage."""
+
+    def __init__(self, stage_id: str, constants: Mapping[str, Any], reporter: Reporter, artifact_dir: Path):
+        self.stage_id = stage_id
+        self.constants = dict(constants)
+        self._reporter = reporter
+        self.artifacts: dict[str, bytes] = {}
+        self._artifact_dir = artifact_dir
+        self.warnings: list[str] = []
+
+    def progress(self, done: float, total: float | None = None, label: str = "") -> None:
+        self._reporter.stage_progress(self.stage_id, done, total, label)
+
+    def warn(self, message: str) -> None:
+        self.warnings.append(message)
+        self._reporter.warning(f"[{self.stage_id}] {message}")
+
+    def artifact(self, filename: str, data: bytes) -> Path:
+        if "/" in filename or "\\" in filename or filename.startswith("."):
+            raise ValueError(f"artifact name must be a plain file name; got {filename!r}")
+        self.artifacts[filename] = bytes(data)
+        return self._artifact_dir / "artifacts" / filename
+
+
+class Session:
+    """A pipeline file with its plugins, registry and cache.
+
+    Raises
+    ------
+    ValidationError
+        If the pipeline file or its plugins are invalid (every problem listed).
+    """
+
+    def __init__(self, pipeline_path: Path, cache_dir: str | os.PathLike | None = None, *, extra_plugins=()):
+        pfile = read_pipeline_file(Path(pipeline_path))
+        try:
+            self.pm = make_plugin_manager(pfile.plugin_paths, extra=extra_plugins)
+        except PluginLoadError as exc:
+            raise ValidationError([f"{pipeline_path}: {exc}"]) from None
+        self.stages, self.origins, self.models = collect_registry(self.pm)
+        self.pipeline: Pipeline = resolve_pipeline(pfile, self.stages, self.models)
+        self.cache = Cache(default_cache_dir(pfile.path, cache_dir))
+        self._file_hashes: dict[Path, str] = {}
+        self._keys: dict[str, tuple[str, dict]] | None = None
+
+    # -- keys --------------------------------------------------------------------------------------------
+    def _file_hash(self, path: Path) -> str:
+        if path not in self._file_hashes:
+            self._file_hashes[path] = sha256_file(path)
+        return self._file_hashes[path]
+
+    def _model_fingerprint(self, ref: ModelRef) -> dict:
+        spec: ModelSpec = self.models.get(ref.kind, ref.name)
+        return {
+            "ref": ref.canonical(),
+            "version": spec.version,
+            "code": code_hash([spec.factory]),
+            "data": [sha256_file(Path(p)) for p in spec.data_files],
+        }
+
+    def keys(self) -> dict[str, tuple[str, dict]]:
+        """Node id -> (cache key, key components), computed in dependency order."""
+        if self._keys is not None:
+            return self._keys
+        out: dict[str, tuple[str, dict]] = {}
+        dataset_keys: dict[str, str] = {}
+        for node in self.pipeline.nodes:
+            params, files, models, file_names = {}, {}, {}, {}
+            for p in node.stage.params:
+                v = node.params.get(p.name)
+                if p.type == "path" and v is not None:
+                    files[p.name] = self._file_hash(v)
+                    file_names[p.name] = _display_path(v, self.pipeline.path.parent)
+                elif isinstance(v, ModelRef):
+                    models[p.name] = self._model_fingerprint(v)
+                elif isinstance(v, list) and v and all(isinstance(x, ModelRef) for x in v):
+                    models[p.name] = [self._model_fingerprint(x) for x in v]
+                else:
+                    params[p.name] = v
+            inputs = {slot: dataset_keys[ds] for slot, ds in node.inputs.items()}
+            comps = {
+                "format": CACHE_FORMAT,
+                "stage": node.stage.name,
+                "version": node.stage.version,
+                "code": code_hash([node.stage.func], node.stage.code_modules),
+                "params": params,
+                "files": files,
+                "models": models,
+                "inputs": inputs,
+            }
+            key = hashlib.sha256(canonical_json(comps).encode()).hexdigest()
+            record = {
+                **comps,
+                "key": key,
+                "file_names": file_names,
+                "upstream": {slot: node.upstream[slot] for slot in node.inputs},
+            }
+            out[node.id] = (key, record)
+            for slot, ds in node.outputs.items():
+                dataset_keys[ds] = hashlib.sha256(f"{key}:{slot}".encode()).hexdigest()
+        self._keys = out
+        return out
+
+    # -- running -----------------------------------------------------------------------------------------
+    def plan(self, until: str | None = None) -> list[StageNode]:
+        nodes = self.pipeline.nodes
+        if until is None:
+            return list(nodes)
+        ids = {n.id for n in nodes}
+        if until not in ids:
+            raise ValidationError([f"{self.pipeline.path.name}: --until: unknown stage {until!r}"])
+        keep = self.pipeline.ancestors(until) | {until}
+        return [n for n in nodes if n.id in keep]
+
+    def run(
+        self,
+        *,
+        force: Iterable[str] | bool = (),
+        until: str | None = None,
+        reporter: Reporter | None = None,
+    ) -> list[StageResult]:
+        """Run the pipeline; return one result per stage, in order."""
+        reporter = reporter or Reporter()
+        plan = self.plan(until)
+        ids = [n.id for n in self.pipeline.nodes]
+        if force is True:
+            forced = set(ids)
+        else:
+            forced = set(force)
+            unknown = forced - set(ids)
+            if unknown:
+                raise ValidationError(
+                    [f"{self.pipeline.path.name}: --force: unknown stage {u!r}" for u in sorted(unknown)]
+                )
+        keys = self.keys()
+        self.cache.clean_tmp()
+        entries: dict[str, Entry] = {}  # node id -> entry
+        memory: dict[str, pd.DataFrame] = {}  # dataset name -> frame produced or loaded in this run
+        results = []
+        for index, node in enumerate(plan):
+            key, record = keys[node.id]
+            reporter.stage_start(node.id, index, len(plan))
+            self.pm.hook.edlpipe_before_stage(pipeline=self.pipeline.name, stage_id=node.id, stage=node.stage,
+                                              key=key)
+            t0 = time.perf_counter()
+            with self.cache.lock(key):
+                entry = None if node.id in forced else self.cache.lookup(key)
+                for w in self.cache.warnings:
+                    reporter.warning(f"[{node.id}] {w}")
+                self.cache.warnings.clear()
+                status = "cached"
+                if entry is None:
+                    status = "ran"
+                    entry = self._compute(node, key, entries, memory, reporter)
+            entries[node.id] = entry
+            seconds = time.perf_counter() - t0
+            outputs = {ds: entry.dataset_path(slot).resolve() for slot, ds in node.outputs.items()}
+            result = StageResult(node.id, status, seconds, outputs, entry.artifact_paths(), key)
+            self.cache.update_state(self.pipeline.name, node.id, record)
+            self.pm.hook.edlpipe_after_stage(pipeline=self.pipeline.name, stage_id=node.id, stage=node.stage,
+                                             key=key, cache_hit=status == "cached", seconds=seconds,
+                                             outputs=outputs)
+            reporter.stage_done(result)
+            results.append(result)
+        return results
+
+    def _load_input(self, ds: str, entries: dict[str, Entry], memory: dict[str, pd.DataFrame]) -> pd.DataFrame:
+        if ds not in memory:
+            node_id, slot = self.pipeline.producers[ds]
+            memory[ds] = entries[node_id].load(slot)
+        df = memory[ds]
+        copy = df.copy(deep=True)
+        copy.attrs = _deep_attrs(df.attrs)
+        return copy
+
+    def _compute(self, node: StageNode, key: str, entries, memory, reporter: Reporter) -> Entry:
+        inputs = {slot: self._load_input(ds, entries, memory) for slot, ds in node.inputs.items()}
+        where = f"{_display_path(self.pipeline.path, Path.cwd())}: [stages.{node.id}]"
+        try:
+            params = Params(self._build_params(node))
+        except EdlpipeError:
+            raise
+        except Exception as exc:  # a model factory rejected its data
+            raise StageFailed(f"{where}: could not build models: {type(exc).__name__}: {exc}", 2) from exc
+        ctx = _Context(node.id, self.pipeline.constants, reporter, self.cache.entry_dir(key))
+        try:
+            out = node.stage.func(inputs, params, ctx)
+            self._check_outputs(node, out)
+        except BaseException as exc:
+            self.pm.hook.edlpipe_stage_error(pipeline=self.pipeline.name, stage_id=node.id, stage=node.stage,
+                                             key=key, error=exc)
+            if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+                raise
+            code = 2 if isinstance(exc, DataError) else 1
+            msg = f"{where} failed: {type(exc).__name__}: {exc}" if code == 1 else f"{where}: {exc}"
+            err = StageFailed(msg, code)
+            err.__cause__ = exc
+            err.traceback = traceback.format_exc()
+            raise err from exc
+        provenance = {
+            "pipeline": self.pipeline.name,
+            "stage_id": node.id,
+            "stage": node.stage.name,
+            "version": node.stage.version,
+            "edlpipe_version": __version__,
+            "key": key,
+            "params": _jsonable_params(node),
+            "input_keys": self.keys()[node.id][1]["inputs"],
+        }
+        entry = self.cache.write(key, out, ctx.artifacts, provenance)
+        for slot, ds in node.outputs.items():
+            memory[ds] = out[slot]
+        return entry
+
+    def _build_params(self, node: StageNode) -> dict:
+        values = {}
+        for name, v in node.params.items():
+            if isinstance(v, ModelRef):
+                v = self.models.build(v.kind, v.name, v.options)
+            elif isinstance(v, list) and v and all(isinstance(x, ModelRef) for x in v):
+                v = [self.models.build(x.kind, x.name, x.options) for x in v]
+            values[name] = v
+        return values
+
+    @staticmethod
+    def _check_outputs(node: StageNode, out) -> None:
+        if not isinstance(out, Mapping):
+            raise TypeError(f"stage {node.stage.name} must return a dict of DataFrames; got {type(out).__name__}")
+        if set(out) != set(node.stage.outputs):
+            raise TypeError(
+                f"stage {node.stage.name} returned outputs {sorted(out)}; declared {sorted(node.stage.outputs)}"
+            )
+        for slot, df in out.items():
+            if not isinstance(df, pd.DataFrame):
+                raise TypeError(f"stage {node.stage.name} output {slot!r} is a {type(df).__name__}, not a DataFrame")
+
+    # -- queries -----------------------------------------------------------------------------------------
+    def entry_for_dataset(self, dataset: str) -> Entry | None:
+        if dataset not in self.pipeline.producers:
+            raise ValidationError(
+                [f"{self.pipeline.path.name}: no stage produces dataset {dataset!r}; datasets: "
+                 + ", ".join(sorted(self.pipeline.producers))]
+            )
+        node_id, _ = self.pipeline.producers[dataset]
+        return self.cache.lookup(self.keys()[node_id][0], quarantine=False)
+
+    def load_dataset(self, dataset: str) -> pd.DataFrame:
+        from .errors import NotCachedError
+
+        entry = self.entry_for_dataset(dataset)
+        if entry is None:
+            raise NotCachedError(f"dataset {dataset!r} is not cached (or is stale); run the pipeline first")
+        return entry.load(self.pipeline.producers[dataset][1])
+
+    def status(self) -> list[tuple[str, str, list[str]]]:
+        """For each stage: (id, "cached" | "stale", reasons)."""
+        keys = self.keys()
+        state = self.cache.read_state(self.pipeline.name)
+        out = []
+        stale_ids: set[str] = set()
+        for node in self.pipeline.nodes:
+            key, rec = keys[node.id]
+            if self.cache.lookup(key, quarantine=False) is not None:
+                out.append((node.id, "cached", []))
+                continue
+            stale_ids.add(node.id)
+            old = state.get(node.id)
+            reasons = _diff_reasons(old, rec, stale_ids) if old else ["never run"]
+            out.append((node.id, "stale", reasons or ["cache entry missing or invalid"]))
+        return out
+
+
+def _diff_reasons(old: dict, new: dict, stale_ids: set[str]) -> list[str]:
+    reasons = []
+    if old.get("code") != new["code"] or old.get("version") != new["version"] or old.get("stage") != new["stage"]:
+        reasons.append("stage code changed")
+    op, np_ = old.get("params", {}), new["params"]
+    changes = [
+        f"{k} {_short(op.get(k, '<unset>'))} -> {_short(np_.get(k, '<unset>'))}"
+        for k in sorted(set(op) | set(np_))
+        if op.get(k) != np_.get(k)
+    ]
+    if changes:
+        reasons.append("params changed: " + ", ".join(changes))
+    for k in sorted(set(old.get("files", {})) | set(new["files"])):
+        if old.get("files", {}).get(k) != new["files"].get(k):
+            reasons.append(f"input file {new.get('file_names', {}).get(k, k)} changed")
+    for k in sorted(set(old.get("models", {})) | set(new["models"])):
+        if old.get("models", {}).get(k) != new["models"].get(k):
+            reasons.append(f"model {k} changed")
+    for slot, up in sorted(new.get("upstream", {}).items()):
+        if old.get("inputs", {}).get(slot) != new["inputs"].get(slot):
+            reasons.append(f"upstream {up} changed")
+    return reasons
+
+
+def _short(v: Any) -> str:
+    s = canonical_json(v) if not isinstance(v, str) else v
+    if isinstance(v, float):
+        s = f"{v:g}"
+    return s if len(s) <= 40 else s[:37] + "..."
+
+
+def _jsonable_params(node: StageNode) -> dict:
+    out = {}
+    for k, v in node.params.items():
+        if isinstance(v, Path):
+            out[k] = v.name
+        elif isinstance(v, ModelRef):
+            out[k] = v.canonical()
+        elif isinstance(v, list) and v and all(isinstance(x, ModelRef) for x in v):
+            out[k] = [x.canonical() for x in v]
+        else:
+            out[k] = v
+    return out
+
+
+def _deep_attrs(attrs: dict) -> dict:
+    import copy
+
+    return copy.deepcopy(attrs)
+
+
+def _display_path(path: Path, base: Path) -> str:
+    try:
+        return os.path.relpath(path, base)
+    except ValueError:
+        return str(path)
