@@ -1,0 +1,190 @@
+"""Measurement models for EDL trajectory filtering: predicted measurement h(t, X), Jacobian H(t, X), noise R(t).
+
+All models act on the 3-DOF state of :mod:`edlpipe.science.dynamics3dof`,
+``X = (r, theta, phi, V_r, gamma, psi)`` (m, rad, rad, m/s, rad, rad; gamma positive down, psi CCW from east).
+
+Models
+------
+:class:`AxialAcceleration`
+    Sensed axial (drag-direction) deceleration, A_A = rho(h) V_r^2 C_A S / (2 m) (the measurement whose
+    sensitivity row is Christian, Verges & Braun Eq. 15, and whose inverse is their Eq. 28). The specific force
+    comes from a callable (the flight model's ``D/m``, which may include a parachute), so the model is valid in
+    every flight segment. H: dA/dr = A d(ln rho)/dh, dA/dV = 2 A / V (Eq. 15 evaluated with A = rho V^2 C S / 2m).
+    d(ln rho)/dh is either -1/H_s for an exponential scale height H_s (Eq. 15 as printed, with "H" the scale
+    height) or, the default and better, the *local* logarithmic density gradient of the nominal atmosphere,
+    which equals -1/H_s only where the atmosphere is exponential. The Mach (speed) dependence of C_A and the
+    time dependence of the parachute inflation (Eq. 32) are not state partials and are neglected in H, as in
+    Eq. 15; the partials with respect to theta, phi and psi are zero (no winds, spherical atmosphere).
+:class:`RadarAltimeter`
+    Height and height rate (Christian Eq. 16-17): h = r - r_ground, h_dot = r_dot = -V_r sin(gamma) (Eq. 1).
+    The height is taken above a *sphere* of radius ``r_ground_m`` (for Pathfinder the landing-site radius
+    3389.715 km, Withers et al. 2003 sect. 4.2), i.e. the terrain under the last ~20 s of a near-vertical parachute
+    descent is treated as level at the landing-site elevation; terrain relief and the slant of the radar beam are
+    neglected. Eq. 17 as printed has five columns in its first row and its second row shifted by one; the correct
+    rows are [1, 0, 0, 0, 0, 0] and [0, 0, 0, -sin(gamma), -V_r cos(gamma), 0].
+:class:`LandingSiteFix`
+    A landed-position fix (latitude, longitude, radius) with 1-sigma uncertainties, for the end of a trajectory
+    (Karlgaard & Tynis 2019 used the Phoenix landing-site coordinates as a measurement). H rows are unit rows.
+
+References
+----------
+Christian, J. A., Verges, A. M., Braun, R. D., AIAA 2007-6192, section III.C (Eq. 13-17), section V.F (Table 5).
+Withers, P. et al. (2003), Planet. Space Sci. 51, 541-561, section 4.2 (landing-site radius).
+Karlgaard, C. D., Tynis, J. A. (2019), NASA/CR, section 4 (landing-site coordinates as a measurement).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["AxialAcceleration", "RadarAltimeter", "LandingSiteFix", "piecewise_sigma"]
+
+_R, _THETA, _PHI, _V, _GAMMA, _PSI = range(6)
+
+
+def piecewise_sigma(t_s: float, sigma_before: float, sigma_after: float | None, t_switch_s: float | None) -> float:
+    """1-sigma noise that switches from ``sigma_before`` to ``sigma_after`` at ``t_switch_s`` (inclusive).
+
+    Christian et al. section V.F: accelerometer noise 1,500 micro-g rms before parachute deployment, 0.1 g after.
+    """
+    if sigma_after is None or t_switch_s is None or t_s < t_switch_s:
+        return float(sigma_before)
+    return float(sigma_after)
+
+
+class AxialAcceleration:
+    """Axial deceleration measurement A_A (m/s^2), Christian Eq. 15 (see the module docstring).
+
+    Parameters
+    ----------
+    specific_drag : callable
+        ``specific_drag(t_s, X) -> A_A`` (m/s^2): the model's aerodynamic specific force along the axis,
+        rho V_r^2 C_A S / (2 m) (capsule plus parachute after deployment).
+    r_ref_m : float
+        Radius of the atmosphere's altitude origin (m): altitude = r - r_ref_m.
+    dlnrho_dh : callable, optional
+        ``dlnrho_dh(alt_m) -> d(ln rho)/dh`` (1/m), the local logarithmic gradient of the (nominal) atmosphere.
+    scale_height_m : float, optional
+        Use d(ln rho)/dh = -1/scale_height_m instead (Eq. 15 as printed). Exactly one of ``dlnrho_dh`` and
+        ``scale_height_m`` must be given.
+    sigma_m_s2 : float
+        1-sigma noise (m/s^2) before ``t_switch_s``.
+    sigma_after_m_s2 : float, optional
+        1-sigma noise from ``t_switch_s`` on.
+    t_switch_s : float, optional
+        Time of the noise switch (s), e.g. parachute deployment.
+    """
+
+    names = ("axial_accel",)
+
+    def __init__(self, specific_drag: Callable[[float, np.ndarray], float], r_ref_m: float, *,
+                 dlnrho_dh: Callable[[float], float] | None = None, scale_height_m: float | None = None,
+                 sigma_m_s2: float = 1500e-6 * 9.795, sigma_after_m_s2: float | None = None,
+                 t_switch_s: float | None = None):
+        if (dlnrho_dh is None) == (scale_height_m is None):
+            raise ValueError("give exactly one of dlnrho_dh (local gradient) and scale_height_m")
+        self._drag = specific_drag
+        self.r_ref_m = float(r_ref_m)
+        self._dlnrho = dlnrho_dh
+        self.scale_height_m = scale_height_m
+        self.sigma_m_s2 = float(sigma_m_s2)
+        self.sigma_after_m_s2 = sigma_after_m_s2
+        self.t_switch_s = t_switch_s
+
+    def h(self, t_s: float, X: np.ndarray) -> np.ndarray:
+        """Predicted axial deceleration, shape (1,), m/s^2."""
+        return np.array([float(self._drag(t_s, X))])
+
+    def H(self, t_s: float, X: np.ndarray) -> np.ndarray:
+        """Sensitivity row (1, 6): [A dlnrho/dh, 0, 0, 2 A / V_r, 0, 0] (Christian Eq. 15)."""
+        A = float(self._drag(t_s, X))
+        alt = X[_R] - self.r_ref_m
+        g = -1.0 / self.scale_height_m if self._dlnrho is None else float(self._dlnrho(alt))
+        row = np.zeros((1, 6))
+        row[0, _R] = A * g
+        row[0, _V] = 2.0 * A / X[_V]
+        return row
+
+    def sigma(self, t_s: float) -> float:
+        """1-sigma noise at ``t_s`` (m/s^2)."""
+        return piecewise_sigma(t_s, self.sigma_m_s2, self.sigma_after_m_s2, self.t_switch_s)
+
+    def R(self, t_s: float) -> np.ndarray:
+        """Noise covariance (1, 1), (m/s^2)^2."""
+        return np.array([[self.sigma(t_s) ** 2]])
+
+
+class RadarAltimeter:
+    """Radar-altimeter height and height rate above a spherical ground, Christian Eq. 17 (corrected).
+
+    Parameters
+    ----------
+    r_ground_m : float
+        Radius of the ground (m); for Pathfinder the landing-site radius 3389.715 km.
+    sigma_h_m, sigma_hdot_m_s : float
+        1-sigma noise (Table 5: 0.3 m and 1 m/s).
+    components : tuple of str
+        Subset and order of ``("altitude", "altitude_rate")``.
+    """
+
+    _ALL = ("altitude", "altitude_rate")
+
+    def __init__(self, r_ground_m: float, sigma_h_m: float = 0.3, sigma_hdot_m_s: float = 1.0,
+                 components: tuple = ("altitude", "altitude_rate")):
+        bad = [c for c in components if c not in self._ALL]
+        if bad or not components:
+            raise ValueError(f"altimeter components must be a non-empty subset of {self._ALL}; got {components}")
+        self.r_ground_m = float(r_ground_m)
+        self.names = tuple(components)
+        self._sig = {"altitude": float(sigma_h_m), "altitude_rate": float(sigma_hdot_m_s)}
+
+    def h(self, t_s: float, X: np.ndarray) -> np.ndarray:
+        """Predicted (height above ground m, height rate m/s) for the selected components."""
+        vals = {"altitude": X[_R] - self.r_ground_m, "altitude_rate": -X[_V] * np.sin(X[_GAMMA])}
+        return np.array([vals[c] for c in self.names], dtype=float)
+
+    def H(self, t_s: float, X: np.ndarray) -> np.ndarray:
+        """Rows of Eq. 17: d(h)/dX = [1,0,0,0,0,0]; d(h_dot)/dX = [0,0,0,-sin(gamma),-V_r cos(gamma),0]."""
+        rows = {"altitude": np.eye(6)[_R],
+                "altitude_rate": np.array([0.0, 0.0, 0.0, -np.sin(X[_GAMMA]), -X[_V] * np.cos(X[_GAMMA]), 0.0])}
+        return np.array([rows[c] for c in self.names])
+
+    def R(self, t_s: float) -> np.ndarray:
+        """Diagonal noise covariance (m^2, (m/s)^2)."""
+        return np.diag([self._sig[c] ** 2 for c in self.names])
+
+
+class LandingSiteFix:
+    """A fix of the landed position: latitude, longitude (planetocentric, east) and radius.
+
+    Parameters
+    ----------
+    lat_rad, lon_rad, r_m : float
+        The fix (rad, rad, m).
+    sigma_lat_rad, sigma_lon_rad, sigma_r_m : float
+        1-sigma uncertainties.
+
+    Notes
+    -----
+    The predicted longitude is returned on the branch within pi of the fix, so the innovation z - h never wraps
+    through 2 pi.
+    """
+
+    names = ("lat", "lon", "radius")
+
+    def __init__(self, lat_rad: float, lon_rad: float, r_m: float, sigma_lat_rad: float, sigma_lon_rad: float,
+                 sigma_r_m: float):
+        self.z = np.array([lat_rad, lon_rad, r_m], dtype=float)
+        self._var = np.array([sigma_lat_rad, sigma_lon_rad, sigma_r_m], dtype=float) ** 2
+
+    def h(self, t_s: float, X: np.ndarray) -> np.ndarray:
+        lon = self.z[1] + np.angle(np.exp(1j * (X[_THETA] - self.z[1])))
+        return np.array([X[_PHI], lon, X[_R]], dtype=float)
+
+    def H(self, t_s: float, X: np.ndarray) -> np.ndarray:
+        return np.eye(6)[[_PHI, _THETA, _R]]
+
+    def R(self, t_s: float) -> np.ndarray:
+        return np.diag(self._var)

@@ -1,0 +1,90 @@
+"""Measurement models of edlpipe.science.measurements: analytic H against a numerical derivative of h.
+
+Christian, Verges & Braun Eq. 15 (axial acceleration) and Eq. 17 (altimeter height and height rate); Table 5
+noise values (1,500 micro-g, 0.1 g after the parachute, 0.3 m, 1 m/s).
+"""
+
+import numpy as np
+import pytest
+
+from edlpipe.science.measurements import AxialAcceleration, LandingSiteFix, RadarAltimeter, piecewise_sigma
+
+R_REF_M = 3389.715e3
+X_REF = np.array([R_REF_M + 21.3e3, np.radians(337.2), np.radians(21.1), 3400.0, np.radians(15.3), np.radians(196.0)])
+K_M2_KG = 1.7 * 5.526 / 585.3  # C_A S / m
+
+
+def _rho(alt):
+    # Deliberately not exponential: sum of two exponentials, so the local gradient differs from -1/H.
+    return 0.0176 * np.exp(-alt / 11.0e3) + 0.004 * np.exp(-alt / 4.0e3)
+
+
+def _dlnrho(alt):
+    d = -0.0176 / 11.0e3 * np.exp(-alt / 11.0e3) - 0.004 / 4.0e3 * np.exp(-alt / 4.0e3)
+    return d / _rho(alt)
+
+
+def _drag(t, X):
+    return 0.5 * _rho(X[0] - R_REF_M) * X[3] ** 2 * K_M2_KG
+
+
+def _numerical_jacobian(h, X, steps=(1e-2, 1e-7, 1e-7, 1e-4, 1e-8, 1e-7)):
+    cols = []
+    for j, s in enumerate(steps):
+        e = np.zeros(6); e[j] = s
+        cols.append((h(X + e) - h(X - e)) / (2 * s))
+    return np.array(cols).T
+
+
+def test_axial_acceleration_H_matches_numerical_derivative_with_local_gradient():
+    m = AxialAcceleration(_drag, R_REF_M, dlnrho_dh=_dlnrho)
+    Hn = _numerical_jacobian(lambda Y: m.h(10.0, Y), X_REF)
+    Ha = m.H(10.0, X_REF)
+    assert Ha.shape == (1, 6)
+    np.testing.assert_allclose(Ha, Hn, rtol=1e-7, atol=1e-12)
+    assert m.h(10.0, X_REF)[0] == pytest.approx(_drag(10.0, X_REF))
+
+
+def test_axial_acceleration_scale_height_form_is_exact_only_for_exponential_atmosphere():
+    Hs = 9.0e3
+    rho_exp = lambda alt: 0.02 * np.exp(-alt / Hs)
+    drag = lambda t, X: 0.5 * rho_exp(X[0] - R_REF_M) * X[3] ** 2 * K_M2_KG
+    m = AxialAcceleration(drag, R_REF_M, scale_height_m=Hs)
+    np.testing.assert_allclose(m.H(0.0, X_REF), _numerical_jacobian(lambda Y: m.h(0.0, Y), X_REF), rtol=1e-7)
+    # Eq. 15 with a scale height on a non-exponential atmosphere misses the r partial; the local gradient does not.
+    m_bad = AxialAcceleration(_drag, R_REF_M, scale_height_m=Hs)
+    Hn = _numerical_jacobian(lambda Y: m_bad.h(0.0, Y), X_REF)
+    assert abs(m_bad.H(0.0, X_REF)[0, 0] - Hn[0, 0]) > 0.05 * abs(Hn[0, 0])
+
+
+def test_axial_acceleration_noise_switch_table5():
+    g = 9.795  # 1 g of the ASI/MET lab calibration, Christian sect. V.A
+    m = AxialAcceleration(_drag, R_REF_M, dlnrho_dh=_dlnrho, sigma_m_s2=1500e-6 * g, sigma_after_m_s2=0.1 * g,
+                          t_switch_s=171.4)
+    assert m.R(100.0)[0, 0] == pytest.approx((1500e-6 * g) ** 2)
+    assert m.R(171.4)[0, 0] == pytest.approx((0.1 * g) ** 2)
+    assert piecewise_sigma(5.0, 1.0, None, None) == 1.0
+    with pytest.raises(ValueError, match="exactly one"):
+        AxialAcceleration(_drag, R_REF_M)
+
+
+def test_altimeter_H_matches_numerical_derivative_and_eq17():
+    m = RadarAltimeter(R_REF_M, 0.3, 1.0)
+    Ha = m.H(280.0, X_REF)
+    np.testing.assert_allclose(Ha, _numerical_jacobian(lambda Y: m.h(280.0, Y), X_REF), rtol=1e-7, atol=1e-10)
+    gam = X_REF[4]
+    np.testing.assert_allclose(Ha, [[1, 0, 0, 0, 0, 0], [0, 0, 0, -np.sin(gam), -X_REF[3] * np.cos(gam), 0]])
+    np.testing.assert_allclose(m.h(280.0, X_REF), [21.3e3, -3400.0 * np.sin(gam)], rtol=1e-12)
+    np.testing.assert_allclose(m.R(0.0), np.diag([0.09, 1.0]))
+    only_h = RadarAltimeter(R_REF_M, components=("altitude",))
+    assert only_h.names == ("altitude",) and only_h.H(0, X_REF).shape == (1, 6)
+    with pytest.raises(ValueError, match="subset"):
+        RadarAltimeter(R_REF_M, components=("range",))
+
+
+def test_landing_site_fix_wraps_longitude():
+    fix = LandingSiteFix(np.radians(19.09), np.radians(0.01), R_REF_M, 1e-4, 1e-4, 50.0)
+    X = X_REF.copy(); X[1] = 2 * np.pi - 1e-4; X[2] = np.radians(19.1)
+    h = fix.h(0.0, X)
+    assert h[1] == pytest.approx(-1e-4)
+    np.testing.assert_allclose(fix.H(0.0, X), _numerical_jacobian(lambda Y: fix.h(0.0, Y), X), atol=1e-9)
