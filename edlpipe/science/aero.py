@@ -1,0 +1,203 @@
+"""Entry-capsule aerodynamics from a scattered (alpha, Mach) table, with a rarefied-flow bridge.
+
+Continuum interpolation
+-----------------------
+Tables such as Christian, Verges & Braun Table 4 (Mars Pathfinder, from Gnoffo et al. 1996) are *scattered*: each
+total angle of attack has its own set of Mach numbers. :class:`AeroTable` therefore interpolates in two steps:
+
+1. for each tabulated alpha, a 1-D interpolant in Mach over that alpha's own rows: monotone piecewise-cubic
+   Hermite (PCHIP, Fritsch & Carlson 1980; no overshoot between nodes) by default, or piecewise linear
+   (``mach_interp="linear"``, what Christian et al. did, their section V.A). Outside an alpha's Mach range the
+   value is CLAMPED to the nearest end node (no extrapolation): Table 4 has alpha = 0 only up to Mach 31.6, so at
+   Mach 39.3 alpha = 0 uses its Mach 31.6 values.
+2. linear interpolation in alpha between the two bracketing tabulated alphas. Alpha is the total angle of attack:
+   negative values are taken as ``|alpha|`` with C_N changing sign (axisymmetric body: C_A even, C_N odd in
+   alpha); beyond the largest tabulated alpha the coefficients are CLAMPED to that alpha's.
+
+Both steps pass through the nodes, so every table row is returned exactly (to floating-point rounding).
+Because C_N and C_A are each linear in alpha between tabulated alphas, C_N/C_A is monotone between them (a ratio of
+two linear functions); it is monotone over the whole range when the node ratios increase with alpha.
+
+Rarefied-flow bridge
+--------------------
+Table 4 is continuum only (Christian et al., section VI). Toward free-molecular flow the axial coefficient tends
+to about 2 (Withers et al. 2003, section 4.4: "constant and about 2 in free-molecular flow"). With a Knudsen
+number the coefficients are bridged with the sine-squared bridging function used for Mars entry capsules
+(e.g. Moss, Blanchard, Wilmoth & Braun 1998, AIAA 98-0298, Mars Pathfinder rarefied aerodynamics; Blanchard,
+Wilmoth & Moss 1997, J. Spacecraft Rockets 34(5)):
+
+    C = C_cont + (C_fm - C_cont) * sin^2( pi * (3/8 + log10(Kn) / 8) ),   Kn_c < Kn < Kn_fm
+
+with Kn_c = 1e-3 (weight 0) and Kn_fm = 10 (weight 1) by default; the general form used here is
+``w = sin^2( pi/2 * (log10 Kn - log10 Kn_c) / (log10 Kn_fm - log10 Kn_c) )``, identical for the defaults.
+C_A,fm is an option (default 2.0); C_N,fm = C_N,cont * C_A,fm / C_A,cont, i.e. the bridge keeps the continuum
+ratio C_N/C_A (an assumption: no free-molecular normal-force data are published with Table 4), so an attitude
+from force ratios is unaffected by the bridge.
+
+Knudsen number
+--------------
+:func:`knudsen_number` uses the hard-sphere mean free path lambda = 1 / (sqrt(2) pi d^2 n), n = rho N_A / M
+(Bird 1994, Molecular Gas Dynamics, Eq. 1.25 form), with CO2 defaults M = 44.01 g/mol and d = 4.6e-10 m (the
+order of the viscosity-based CO2 diameters tabulated by Bird 1994, Appendix A; an option), and Kn = lambda / L
+with L the reference length (Pathfinder: the 2.65 m aeroshell diameter, from the 5.526 m^2 reference area).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+__all__ = [
+    "N_AVOGADRO_PER_MOL",
+    "M_CO2_KG_MOL",
+    "D_CO2_HARD_SPHERE_M",
+    "AeroTable",
+    "bridge_weight",
+    "mean_free_path_m",
+    "knudsen_number",
+]
+
+N_AVOGADRO_PER_MOL = 6.02214076e23  # CODATA 2018 (exact)
+M_CO2_KG_MOL = 44.0095e-3  # molar mass of CO2, kg/mol
+D_CO2_HARD_SPHERE_M = 4.6e-10  # hard-sphere collision diameter of CO2, m (order of Bird 1994 App. A values)
+
+
+def mean_free_path_m(rho_kg_m3, molar_mass_kg_mol: float = M_CO2_KG_MOL,
+                     diameter_m: float = D_CO2_HARD_SPHERE_M) -> np.ndarray:
+    """Hard-sphere mean free path lambda = M / (sqrt(2) pi d^2 rho N_A), m.
+
+    Parameters
+    ----------
+    rho_kg_m3 : array_like
+        Gas density, kg/m^3.
+    molar_mass_kg_mol : float
+        Mean molar mass, kg/mol (CO2 by default; Withers et al. 2003 use 43.49 g/mol in the lower atmosphere).
+    diameter_m : float
+        Molecular collision diameter, m.
+    """
+    n = np.asarray(rho_kg_m3, dtype=float) * N_AVOGADRO_PER_MOL / molar_mass_kg_mol
+    with np.errstate(divide="ignore"):
+        return 1.0 / (np.sqrt(2.0) * np.pi * diameter_m**2 * n)
+
+
+def knudsen_number(rho_kg_m3, length_m: float, molar_mass_kg_mol: float = M_CO2_KG_MOL,
+                   diameter_m: float = D_CO2_HARD_SPHERE_M) -> np.ndarray:
+    """Knudsen number Kn = lambda / L (Withers et al. 2003 section 4.4): mean free path over reference length."""
+    return mean_free_path_m(rho_kg_m3, molar_mass_kg_mol, diameter_m) / length_m
+
+
+def bridge_weight(knudsen, kn_continuum: float = 1e-3, kn_free_molecular: float = 10.0) -> np.ndarray:
+    """Sine-squared bridging weight: 0 at and below ``kn_continuum``, 1 at and above ``kn_free_molecular``.
+
+    w = sin^2( pi/2 * (log10 Kn - log10 Kn_c) / (log10 Kn_fm - log10 Kn_c) ); for Kn_c = 1e-3 and Kn_fm = 10 this
+    is sin^2( pi (3/8 + log10(Kn)/8) ) (module docstring).
+    """
+    kn = np.asarray(knudsen, dtype=float)
+    lo, hi = np.log10(kn_continuum), np.log10(kn_free_molecular)
+    with np.errstate(divide="ignore"):
+        x = np.clip((np.log10(np.maximum(kn, 0.0)) - lo) / (hi - lo), 0.0, 1.0)
+    return np.sin(0.5 * np.pi * x) ** 2
+
+
+class AeroTable:
+    """C_A and C_N interpolated over a scattered (total angle of attack, Mach) table (module docstring).
+
+    Parameters
+    ----------
+    alpha_rad, mach, C_A, C_N : array_like, shape (n,)
+        Table rows: total angle of attack (rad), free-stream Mach number, axial and normal force coefficients.
+    mach_interp : {"pchip", "linear"}
+        Interpolant in Mach at each tabulated alpha.
+    ca_free_molecular : float
+        Free-molecular axial-force coefficient the bridge tends to.
+    kn_continuum, kn_free_molecular : float
+        Knudsen numbers where the bridge weight is 0 and 1.
+    reference_area_m2, reference_length_m : float, optional
+        Reference area and length the coefficients are normalised by (carried for users of the model).
+    """
+
+    def __init__(self, alpha_rad, mach, C_A, C_N, mach_interp: str = "pchip", ca_free_molecular: float = 2.0,
+                 kn_continuum: float = 1e-3, kn_free_molecular: float = 10.0,
+                 reference_area_m2: float | None = None, reference_length_m: float | None = None):
+        alpha = np.asarray(alpha_rad, dtype=float)
+        mach = np.asarray(mach, dtype=float)
+        ca = np.asarray(C_A, dtype=float)
+        cn = np.asarray(C_N, dtype=float)
+        if mach_interp not in ("pchip", "linear"):
+            raise ValueError(f"mach_interp must be 'pchip' or 'linear'; got {mach_interp!r}")
+        if np.any(alpha < 0):
+            raise ValueError("table alphas must be total angles of attack >= 0")
+        self.mach_interp = mach_interp
+        self.ca_free_molecular = float(ca_free_molecular)
+        self.kn_continuum = float(kn_continuum)
+        self.kn_free_molecular = float(kn_free_molecular)
+        self.reference_area_m2 = reference_area_m2
+        self.reference_length_m = reference_length_m
+        # Group rows by alpha; exact float equality is right for values read from one table.
+        self.alpha_nodes_rad = np.unique(alpha)
+        self._curves = []
+        for a in self.alpha_nodes_rad:
+            sel = alpha == a
+            order = np.argsort(mach[sel])
+            m, y = mach[sel][order], np.column_stack((ca[sel], cn[sel]))[order]
+            if np.any(np.diff(m) <= 0):
+                raise ValueError(f"duplicate Mach numbers at alpha = {np.degrees(a):g} deg")
+            self._curves.append((m, y, PchipInterpolator(m, y, axis=0) if (mach_interp == "pchip" and m.size > 1)
+                                 else None))
+        self.mach_range = (float(mach.min()), float(mach.max()))
+
+    def _at_node(self, j: int, mach: np.ndarray) -> np.ndarray:
+        """(C_A, C_N) at tabulated alpha j, Mach clamped to that alpha's rows; shape mach.shape + (2,)."""
+        m, y, pchip = self._curves[j]
+        mc = np.clip(mach, m[0], m[-1])
+        if pchip is not None:
+            return pchip(mc)
+        return np.stack([np.interp(mc, m, y[:, 0]), np.interp(mc, m, y[:, 1])], axis=-1)
+
+    def continuum(self, alpha_rad, mach):
+        """Continuum (C_A, C_N) at total angle of attack ``alpha_rad`` (rad) and Mach ``mach`` (broadcast)."""
+        alpha, mach = np.broadcast_arrays(np.asarray(alpha_rad, dtype=float), np.asarray(mach, dtype=float))
+        sign = np.where(alpha < 0, -1.0, 1.0)
+        nodes = self.alpha_nodes_rad
+        a = np.clip(np.abs(alpha), nodes[0], nodes[-1])
+        if nodes.size == 1:
+            y = self._at_node(0, mach)
+            return y[..., 0], sign * y[..., 1]
+        k = np.clip(np.searchsorted(nodes, a, side="right") - 1, 0, nodes.size - 2)
+        w = (a - nodes[k]) / (nodes[k + 1] - nodes[k])
+        vals = np.stack([self._at_node(j, mach) for j in range(nodes.size)])  # (n_alpha, ..., 2); n_alpha small
+        lo = np.take_along_axis(vals, k[None, ..., None], axis=0)[0]
+        hi = np.take_along_axis(vals, (k + 1)[None, ..., None], axis=0)[0]
+        y = lo + w[..., None] * (hi - lo)
+        return y[..., 0], sign * y[..., 1]
+
+    def coefficients(self, alpha_rad, mach, knudsen=None):
+        """Axial and normal force coefficients (C_A, C_N).
+
+        Parameters
+        ----------
+        alpha_rad : array_like
+            Total angle of attack, rad.
+        mach : array_like
+            Free-stream Mach number.
+        knudsen : array_like, optional
+            Knudsen number; None for continuum values only (Table 4).
+
+        Returns
+        -------
+        C_A, C_N : ndarray
+            Broadcast shape of the inputs.
+        """
+        ca, cn = self.continuum(alpha_rad, mach)
+        if knudsen is None:
+            return ca, cn
+        w = bridge_weight(knudsen, self.kn_continuum, self.kn_free_molecular)
+        ca_b = ca + w * (self.ca_free_molecular - ca)
+        return ca_b, cn * (ca_b / ca)
+
+    def knudsen(self, rho_kg_m3, molar_mass_kg_mol: float = M_CO2_KG_MOL,
+                diameter_m: float = D_CO2_HARD_SPHERE_M):
+        """Knudsen number from density with this model's reference length (see :func:`knudsen_number`)."""
+        if self.reference_length_m is None:
+            raise ValueError("this aero model has no reference_length_m")
+        return knudsen_number(rho_kg_m3, self.reference_length_m, molar_mass_kg_mol, diameter_m)
