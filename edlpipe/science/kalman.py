@@ -49,6 +49,7 @@ __all__ = [
     "FilterResult",
     "fd_step_sizes",
     "stm_finite_difference",
+    "propagate_batched",
     "stm_variational",
     "kalman_gain",
     "joseph_update",
@@ -131,36 +132,96 @@ def stm_finite_difference(
     return X1, Phi.reshape(n, n)
 
 
-def stm_variational(
-    f: Callable[[float, np.ndarray], np.ndarray],
-    jac: Callable[[float, np.ndarray], np.ndarray],
+def propagate_batched(
+    rhs: Callable[..., np.ndarray],
     t0: float,
     t1: float,
     X0: np.ndarray,
     *,
     breakpoints: Sequence[float] = (),
+    segment_of: Callable[[float], object] | None = None,
+    method: str = "DOP853",
+    rtol: float = 1e-10,
+    atol: float | Sequence[float] = 1e-10,
+) -> np.ndarray:
+    """Integrate a stack of states as one system: the ``propagate`` of :func:`stm_finite_difference` (batched).
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, X)`` (or ``rhs(t, X, seg)`` with ``segment_of``) for a stack ``X`` of shape ``(n, k)`` (one state
+        per column, the convention of :mod:`edlpipe.science.dynamics3dof`), returning ``(n, k)``.
+    t0, t1 : float
+        Start and end time, s (either direction).
+    X0 : array (k, n) or (n,)
+        Initial states, one per row.
+    breakpoints : sequence of float
+        Times where rhs is discontinuous; each piece between them is a separate integration.
+    segment_of : callable, optional
+        ``segment_of(t_mid) -> seg`` passed to rhs for each piece, so a piece never evaluates the next segment's
+        forces at its end point.
+    method, rtol, atol
+        :func:`scipy.integrate.solve_ivp` settings; ``atol`` may be per state component (length n).
+
+    Returns
+    -------
+    X1 : array, shape like X0
+    """
+    X0 = np.asarray(X0, dtype=float)
+    single = X0.ndim == 1
+    stack = np.atleast_2d(X0)
+    k, n = stack.shape
+    atol_vec = np.repeat(np.broadcast_to(np.asarray(atol, float), (n,)), k)
+    y = stack.T.ravel()
+    for a, b in _pieces(t0, t1, breakpoints):
+        seg = segment_of(0.5 * (a + b)) if segment_of is not None else None
+
+        def fun(t, yy, seg=seg):
+            Xs = yy.reshape(n, k)
+            return (rhs(t, Xs) if segment_of is None else rhs(t, Xs, seg)).ravel()
+
+        sol = solve_ivp(fun, (a, b), y, method=method, rtol=rtol, atol=atol_vec)
+        if not sol.success:
+            raise RuntimeError(f"batched propagation failed on [{a}, {b}] s: {sol.message}")
+        y = sol.y[:, -1]
+    out = y.reshape(n, k).T
+    return out[0].copy() if single else out.copy()
+
+
+def stm_variational(
+    f: Callable[..., np.ndarray],
+    jac: Callable[..., np.ndarray],
+    t0: float,
+    t1: float,
+    X0: np.ndarray,
+    *,
+    breakpoints: Sequence[float] = (),
+    segment_of: Callable[[float], object] | None = None,
     method: str = "RK45",
     rtol: float = 1e-10,
-    atol: float | np.ndarray = 1e-10,
+    atol: float | Sequence[float] = 1e-10,
 ) -> tuple[np.ndarray, np.ndarray]:
     """State and state transition matrix by integrating dX/dt = f(t, X), dPhi/dt = F(t, X) Phi, Phi(t0) = I.
 
     Parameters
     ----------
     f : callable
-        ``f(t, X) -> dX/dt`` for one state ``(n,)``.
+        ``f(t, X) -> dX/dt`` for one state ``(n,)`` (``f(t, X, seg)`` when ``segment_of`` is given).
     jac : callable
-        ``jac(t, X) -> F (n, n)``, the Jacobian df/dX (analytic, e.g. of Christian Eq. 1-6).
+        ``jac(t, X) -> F (n, n)``, the Jacobian df/dX (analytic, e.g. of Christian Eq. 1-6); same signature
+        rule as ``f``.
     t0, t1 : float
-        Start and end time, s (``t1 >= t0``).
+        Start and end time, s.
     X0 : array (n,)
         State at ``t0``.
     breakpoints : sequence of float
         Times where f is discontinuous (flight-segment boundaries); the integration restarts there. A
         discontinuity at a fixed *time* needs no jump in Phi.
+    segment_of : callable, optional
+        ``segment_of(t_mid) -> seg`` handed to ``f`` and ``jac`` for each piece.
     method, rtol, atol
-        Passed to :func:`scipy.integrate.solve_ivp`. ``atol`` may be a length-n array (it is applied to the
-        state; the Phi part uses its smallest entry scaled by nothing, Phi being dimension-mixed).
+        Passed to :func:`scipy.integrate.solve_ivp`. ``atol`` (scalar or length n) applies to the state; the
+        Phi entries get the smallest of those values.
 
     Returns
     -------
@@ -169,16 +230,17 @@ def stm_variational(
     """
     X0 = np.asarray(X0, dtype=float)
     n = X0.size
-
-    def rhs(t, y):
-        X = y[:n]
-        Phi = y[n:].reshape(n, n)
-        return np.concatenate([f(t, X), (jac(t, X) @ Phi).ravel()])
-
     atol_vec = np.concatenate([np.broadcast_to(np.asarray(atol, float), (n,)),
                                np.full(n * n, float(np.min(atol)))])
     y = np.concatenate([X0, np.eye(n).ravel()])
     for a, b in _pieces(t0, t1, breakpoints):
+        args = () if segment_of is None else (segment_of(0.5 * (a + b)),)
+
+        def rhs(t, yy, args=args):
+            X = yy[:n]
+            Phi = yy[n:].reshape(n, n)
+            return np.concatenate([np.asarray(f(t, X, *args), float).ravel(), (jac(t, X, *args) @ Phi).ravel()])
+
         sol = solve_ivp(rhs, (a, b), y, method=method, rtol=rtol, atol=atol_vec)
         if not sol.success:
             raise RuntimeError(f"variational STM integration failed on [{a}, {b}] s: {sol.message}")
@@ -187,9 +249,13 @@ def stm_variational(
 
 
 def _pieces(t0: float, t1: float, breakpoints: Sequence[float]) -> list[tuple[float, float]]:
-    inner = sorted(b for b in breakpoints if t0 < b < t1)
+    """Sub-intervals of [t0, t1] (either direction) cut at the breakpoints strictly inside."""
+    lo, hi = min(t0, t1), max(t0, t1)
+    inner = sorted(b for b in breakpoints if lo < b < hi)
+    if t1 < t0:
+        inner = inner[::-1]
     edges = [t0, *inner, t1]
-    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b != a]
 
 
 # --------------------------------------------------------------------------------------------------------------

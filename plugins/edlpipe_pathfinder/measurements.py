@@ -1,1 +1,237 @@
-"""Mars Pathfinder measurements plugin module (being written)."""
+"""Mars Pathfinder Kalman-filter measurement models (model kind ``measurement``), one per instrument.
+
+``pathfinder_accel_axial``
+    ASI/MET axial (z, symmetry-axis) accelerometer as the sensed axial deceleration A_A (Christian, Verges & Braun
+    Eq. 15; :class:`edlpipe.science.measurements.AxialAcceleration`). Noise (Table 5 and section V.F): 1,500
+    micro-g rms before parachute deployment, 0.1 g after (deployment = mortar fire, 171.4 s, Table 2), with
+    1 g = 9.795 m/s^2 (the lab calibration quoted in section V.A). Active 0-277 s (section V.F: accelerometer only
+    from entry to radar ground acquisition). Reads the ``accel`` input (any accelerometer dataset with ``t_s``,
+    ``a_z_m_s2`` positive for deceleration, ``flag``).
+``pathfinder_radar_altimeter``
+    Honeywell HG8505DA radar altimeter: height above ground and height rate (Eq. 17;
+    :class:`edlpipe.science.measurements.RadarAltimeter`), ground = the landing-site sphere r = 3389.715 km
+    (Withers et al. 2003 sect. 4.2). Noise (Table 5): 0.3 m, 1 m/s. Active 277-298 s (section V.F). Reads the
+    ``altimeter`` input (``t_s``, ``h_agl_m``, ``hdot_m_s``, ``flag``; engineer C's reader of the same name, kind
+    reader).
+
+Interface (what the ``ekf`` stage uses; the contract of docs/CONTRACTS.md plus ``bind``)
+----------------------------------------------------------------------------------------
+``input`` (input slot), ``names``, ``t_start_s``, ``t_end_s``, ``times(df) -> (N,)``, ``values(df) -> (N, m)``
+(rows with NaN or a skipped flag are dropped, then every ``stride``-th row kept, inside the window), and
+``bind(env) -> model`` returning a copy whose ``h(t, X)``, ``H(t, X)``, ``R(t)`` work. ``env`` is the stage's
+filter environment: ``specific_drag(t, X)`` (m/s^2), ``dlnrho_dh(alt_m)`` (1/m), ``r_ref_m`` (altitude origin
+of the atmosphere, m). Models that need no environment return themselves.
+
+The 1-sigma values are options so a pipeline can change them; defaults are the published ones.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pandas as pd
+
+from edlpipe import ModelSpec, Param, hookimpl
+from edlpipe.science import flags as F
+from edlpipe.science.measurements import AxialAcceleration, RadarAltimeter
+from edlpipe.science.planet import R_LANDING_SITE_PATHFINDER_M
+
+__all__ = [
+    "G_ASIMET_LAB_M_S2",
+    "SIGMA_ACCEL_UG",
+    "SIGMA_ACCEL_CHUTE_G",
+    "T_CHUTE_DEPLOY_S",
+    "SIGMA_ALT_M",
+    "SIGMA_ALT_RATE_M_S",
+    "ColumnMeasurement",
+    "PathfinderAccelAxial",
+    "PathfinderRadarAltimeter",
+]
+
+G_ASIMET_LAB_M_S2 = 9.795  # Christian et al. sect. V.A: "lab tests demonstrated that 1 g = 9.795 m/s^2"
+SIGMA_ACCEL_UG = 1500.0  # Christian et al. Table 5: Allied Signal QA-3000, 1,500 micro-g rms
+SIGMA_ACCEL_CHUTE_G = 0.1  # Christian et al. sect. V.F: 0.1 g after parachute deployment
+T_CHUTE_DEPLOY_S = 171.4  # Christian et al. Table 2: mortar fire, s after entry
+T_ALTIMETER_ON_S = 277.0  # Christian et al. sect. V.F: altimeter ground acquisition used from 277 s
+T_ALTIMETER_OFF_S = 298.0  # Christian et al. sect. V.F: no altimeter data beyond 298 s
+SIGMA_ALT_M = 0.3  # Christian et al. Table 5: Honeywell HG8505DA altitude
+SIGMA_ALT_RATE_M_S = 1.0  # Christian et al. Table 5: altitude rate
+
+_DEFAULT_SKIP = F.GAIN_SWITCH_FILL | F.POST_IMPACT
+
+
+class ColumnMeasurement:
+    """Reads measurement columns of one input dataset inside a time window (DataFrame side of a model).
+
+    Parameters
+    ----------
+    input : str
+        Input slot of the ``ekf`` stage the dataset arrives in.
+    columns : tuple of str
+        Value columns, one per measurement component.
+    signs : tuple of float
+        Multiplier per column (e.g. -1 to turn a negative-deceleration column into A_A > 0).
+    t_start_s, t_end_s : float
+        Active window (inclusive), s after entry.
+    stride : int
+        Keep every ``stride``-th valid sample (decimation of high-rate data).
+    skip_flags : int
+        Rows whose ``flag`` has any of these bits are not measurements.
+    """
+
+    def __init__(self, input: str, columns: tuple, signs: tuple, t_start_s: float, t_end_s: float,
+                 stride: int = 1, skip_flags: int = _DEFAULT_SKIP):
+        if t_end_s < t_start_s:
+            raise ValueError(f"measurement window end {t_end_s} s is before its start {t_start_s} s")
+        self.input = input
+        self.columns = tuple(columns)
+        self.signs = np.asarray(signs, dtype=float)
+        self.t_start_s = float(t_start_s)
+        self.t_end_s = float(t_end_s)
+        self.stride = int(stride)
+        self.skip_flags = int(skip_flags)
+
+    def _rows(self, df: pd.DataFrame) -> np.ndarray:
+        missing = [c for c in ("t_s", *self.columns) if c not in df.columns]
+        if missing:
+            raise ValueError(f"measurement input {self.input!r}: missing column(s) {missing}; has {list(df.columns)}")
+        t = df["t_s"].to_numpy(dtype=float)
+        ok = (t >= self.t_start_s) & (t <= self.t_end_s)
+        ok &= np.all(np.isfinite(df[list(self.columns)].to_numpy(dtype=float)), axis=1)
+        if "flag" in df.columns and self.skip_flags:
+            ok &= ~F.has(df["flag"].to_numpy(), self.skip_flags)
+        return np.flatnonzero(ok)[:: self.stride]
+
+    def times(self, df: pd.DataFrame) -> np.ndarray:
+        """Times of the measurements used, s."""
+        return df["t_s"].to_numpy(dtype=float)[self._rows(df)]
+
+    def values(self, df: pd.DataFrame) -> np.ndarray:
+        """Measured values (N, m), SI, signs applied."""
+        return df[list(self.columns)].to_numpy(dtype=float)[self._rows(df)] * self.signs
+
+
+class PathfinderAccelAxial(ColumnMeasurement):
+    """ASI/MET axial accelerometer as A_A (see module docstring); needs ``bind(env)`` before ``h``/``H``/``R``."""
+
+    names = ("axial_accel",)
+
+    def __init__(self, input="accel", column="a_z_m_s2", sign=1.0, sigma_ug=SIGMA_ACCEL_UG,
+                 sigma_after_g=SIGMA_ACCEL_CHUTE_G, t_noise_switch_s=T_CHUTE_DEPLOY_S, g_m_s2=G_ASIMET_LAB_M_S2,
+                 t_start_s=0.0, t_end_s=T_ALTIMETER_ON_S, stride=1, skip_flags=_DEFAULT_SKIP,
+                 density_gradient="local", scale_height_m=None):
+        super().__init__(input, (column,), (sign,), t_start_s, t_end_s, stride, skip_flags)
+        if density_gradient == "scale_height" and scale_height_m is None:
+            raise ValueError("density_gradient = 'scale_height' needs scale_height_m")
+        self.sigma_m_s2 = sigma_ug * 1e-6 * g_m_s2
+        self.sigma_after_m_s2 = sigma_after_g * g_m_s2
+        self.t_noise_switch_s = t_noise_switch_s
+        self.density_gradient = density_gradient
+        self.scale_height_m = scale_height_m
+        self._model: AxialAcceleration | None = None
+
+    def bind(self, env) -> "PathfinderAccelAxial":
+        """Copy of this model using the filter environment's specific drag and density gradient."""
+        out = copy.copy(self)
+        local = self.density_gradient == "local"
+        out._model = AxialAcceleration(
+            env.specific_drag, env.r_ref_m, dlnrho_dh=env.dlnrho_dh if local else None,
+            scale_height_m=None if local else self.scale_height_m, sigma_m_s2=self.sigma_m_s2,
+            sigma_after_m_s2=self.sigma_after_m_s2, t_switch_s=self.t_noise_switch_s)
+        return out
+
+    def _bound(self) -> AxialAcceleration:
+        if self._model is None:
+            raise RuntimeError("pathfinder_accel_axial: call bind(env) before h/H (it needs the flight model)")
+        return self._model
+
+    def h(self, t, X):
+        return self._bound().h(t, X)
+
+    def H(self, t, X):
+        return self._bound().H(t, X)
+
+    def R(self, t):
+        return self._bound().R(t)
+
+
+class PathfinderRadarAltimeter(ColumnMeasurement):
+    """Radar altimeter height above the landing-site sphere and height rate (see module docstring)."""
+
+    def __init__(self, input="altimeter", h_column="h_agl_m", rate_column="hdot_m_s", sigma_h_m=SIGMA_ALT_M,
+                 sigma_hdot_m_s=SIGMA_ALT_RATE_M_S, r_ground_m=R_LANDING_SITE_PATHFINDER_M,
+                 t_start_s=T_ALTIMETER_ON_S, t_end_s=T_ALTIMETER_OFF_S, stride=1, skip_flags=_DEFAULT_SKIP):
+        cols = (h_column,) + ((rate_column,) if rate_column else ())
+        super().__init__(input, cols, (1.0,) * len(cols), t_start_s, t_end_s, stride, skip_flags)
+        comps = ("altitude", "altitude_rate")[: len(cols)]
+        self._model = RadarAltimeter(r_ground_m, sigma_h_m, sigma_hdot_m_s, components=comps)
+        self.names = self._model.names
+
+    def bind(self, env) -> "PathfinderRadarAltimeter":
+        return self
+
+    def h(self, t, X):
+        return self._model.h(t, X)
+
+    def H(self, t, X):
+        return self._model.H(t, X)
+
+    def R(self, t):
+        return self._model.R(t)
+
+
+def _window_params(start, end):
+    return (
+        Param("t_start_s", "float", start, unit="s", doc="start of the active window, s after entry (inclusive)"),
+        Param("t_end_s", "float", end, unit="s", doc="end of the active window, s after entry (inclusive)"),
+        Param("stride", "int", 1, min=1, doc="use every stride-th valid sample"),
+        Param("skip_flags", "int", _DEFAULT_SKIP, min=0,
+              doc="flag bits that disqualify a sample (default GAIN_SWITCH_FILL | POST_IMPACT)"),
+    )
+
+
+def _make_accel(**opts) -> PathfinderAccelAxial:
+    """Pathfinder ASI/MET axial accelerometer A_A (Christian Eq. 15; Table 5 noise; 0-277 s)."""
+    return PathfinderAccelAxial(**opts)
+
+
+def _make_altimeter(**opts) -> PathfinderRadarAltimeter:
+    """Pathfinder radar altimeter height and height rate (Christian Eq. 17; Table 5 noise; 277-298 s)."""
+    return PathfinderRadarAltimeter(**opts)
+
+
+@hookimpl
+def edlpipe_register_measurement_models():
+    accel = ModelSpec(kind="measurement", name="pathfinder_accel_axial", factory=_make_accel, version="1", params=(
+        Param("input", "str", "accel", doc="ekf input slot holding the accelerometer dataset"),
+        Param("column", "str", "a_z_m_s2", doc="axial acceleration column (m/s^2)"),
+        Param("sign", "float", 1.0, choices=(1.0, -1.0), doc="+1 if the column is positive for deceleration"),
+        Param("sigma_ug", "float", SIGMA_ACCEL_UG, unit="micro-g", min=0, min_exclusive=True,
+              doc="1-sigma noise before the switch (Table 5: 1,500 micro-g)"),
+        Param("sigma_after_g", "float", SIGMA_ACCEL_CHUTE_G, unit="g", min=0, min_exclusive=True,
+              doc="1-sigma noise after the switch (sect. V.F: 0.1 g)"),
+        Param("t_noise_switch_s", "float", T_CHUTE_DEPLOY_S, unit="s",
+              doc="time the noise switches (parachute deployment, Table 2 mortar fire 171.4 s)"),
+        Param("g_m_s2", "float", G_ASIMET_LAB_M_S2, unit="m/s^2", min=0, min_exclusive=True,
+              doc="value of 1 g for the noise (sect. V.A lab value 9.795)"),
+        *_window_params(0.0, T_ALTIMETER_ON_S),
+        Param("density_gradient", "str", "local", choices=("local", "scale_height"),
+              doc="H row: local d(ln rho)/dh of the nominal atmosphere, or -1/scale_height_m (Eq. 15 as printed)"),
+        Param("scale_height_m", "float", None, unit="m", min=0, min_exclusive=True,
+              doc="scale height for density_gradient = 'scale_height'"),
+    ))
+    alt = ModelSpec(kind="measurement", name="pathfinder_radar_altimeter", factory=_make_altimeter, version="1",
+                    params=(
+        Param("input", "str", "altimeter", doc="ekf input slot holding the altimeter dataset"),
+        Param("h_column", "str", "h_agl_m", doc="height above ground column (m)"),
+        Param("rate_column", "str", "hdot_m_s", doc="height-rate column (m/s); empty string: height only"),
+        Param("sigma_h_m", "float", SIGMA_ALT_M, unit="m", min=0, min_exclusive=True,
+              doc="1-sigma height noise (Table 5: 0.3 m)"),
+        Param("sigma_hdot_m_s", "float", SIGMA_ALT_RATE_M_S, unit="m/s", min=0, min_exclusive=True,
+              doc="1-sigma height-rate noise (Table 5: 1 m/s)"),
+        Param("r_ground_m", "float", R_LANDING_SITE_PATHFINDER_M, unit="m", min=0, min_exclusive=True,
+              doc="radius of the ground sphere (landing site, Withers et al. 2003 sect. 4.2)"),
+        *_window_params(T_ALTIMETER_ON_S, T_ALTIMETER_OFF_S),
+    ))
+    return [accel, alt]
