@@ -1,1 +1,137 @@
-"""Built-in despike stages and models (being written)."""
+"""The ``despike`` stage: find accelerometer artefacts, remove and fill them, flag why.
+
+Adapter over :mod:`edlpipe.science.despike` (Withers et al. 2003, section 3.1). For every axis column
+(``a_x_m_s2``, ``a_y_m_s2``, ``a_z_m_s2``) present:
+
+1. gain/range-switch windows (switch times from the reader's ``attrs["meta"]["gain_switch_times_s"]``, entry-
+   relative, and/or ``switch_times_s``): all axes filled, flag SWITCH_WINDOW | INTERPOLATED;
+2. any other NaN (e.g. a GAIN_SWITCH_FILL outside the window): filled, INTERPOLATED;
+3. exact-zero dropouts: DROPOUT_ZERO | INTERPOLATED;
+4. impact (first of a series of ~10 g, ~0.5 s spikes, on the magnitude of the axes): rows from the impact on are
+   dropped (or, with ``drop_post_impact = false``, kept as NaN with POST_IMPACT); ``attrs["meta"]
+   ["impact_time_s"]`` is the impact time or None;
+5. isolated spikes before impact (Hampel filter): SPIKE | INTERPOLATED.
+
+Fills are linear interpolations in time between the nearest good samples of the same axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from edlpipe import Param, Stage, hookimpl
+from edlpipe.science import despike as D
+from edlpipe.science import flags as F
+
+__all__ = ["DESPIKE", "axis_columns"]
+
+
+def axis_columns(df) -> list[str]:
+    """The acceleration axis columns of an accelerometer dataset, in x, y, z order."""
+    return [c for c in ("a_x_m_s2", "a_y_m_s2", "a_z_m_s2") if c in df.columns]
+
+
+def _run_despike(inputs, params, ctx):
+    """Remove and fill accelerometer artefacts (zeros, switch windows, spikes); cut the record at impact."""
+    df = inputs["accel"]
+    axes = axis_columns(df)
+    if not axes:
+        raise ValueError("despike: input has no a_x_m_s2 / a_y_m_s2 / a_z_m_s2 column")
+    meta = dict(df.attrs.get("meta", {}))
+    t = df["t_s"].to_numpy(dtype=float)
+    Y = df[axes].to_numpy(dtype=float).copy()
+    flag = (df["flag"].to_numpy(dtype=np.int64) if "flag" in df.columns else np.zeros(t.size, np.int64)).copy()
+
+    switch_times = list(params.switch_times_s or [])
+    if params.use_reader_switch_times:
+        switch_times += [float(x) for x in meta.get("gain_switch_times_s", [])]
+    sw = D.switch_window_mask(t, switch_times, params.switch_window_s)
+    bad = np.repeat(sw[:, None], len(axes), axis=1)
+    flag |= np.where(sw, F.SWITCH_WINDOW | F.INTERPOLATED, 0)
+
+    nan = ~np.isfinite(Y) & ~bad
+    flag |= np.where(nan.any(axis=1), F.INTERPOLATED, 0)
+    bad |= nan
+
+    zero = np.column_stack([D.zero_dropout_mask(Y[:, j], params.zero_half_window, params.zero_min_level_m_s2)
+                            for j in range(len(axes))]) & ~bad
+    flag |= np.where(zero.any(axis=1), F.DROPOUT_ZERO | F.INTERPOLATED, 0)
+    bad |= zero
+
+    filled = np.column_stack([D.fill_linear(t, Y[:, j], bad[:, j]) for j in range(len(axes))])
+    t_impact = None
+    if params.detect_impact:
+        t_impact = D.detect_impact(t, np.linalg.norm(filled, axis=1), params.impact_threshold_m_s2,
+                                   params.impact_min_duration_s, params.impact_max_duration_s,
+                                   params.impact_min_spikes, params.impact_window_s)
+    post = t >= t_impact if t_impact is not None else np.zeros(t.size, dtype=bool)
+
+    pre = ~post
+    spike = np.zeros_like(bad)
+    for j in range(len(axes)):  # loop over <= 3 axes; each Hampel pass is vectorised
+        spike[pre, j] = D.hampel_mask(filled[pre, j], params.hampel_half_window, params.hampel_n_sigma,
+                                      params.hampel_floor_m_s2, params.hampel_max_run) & ~bad[pre, j]
+    flag |= np.where(spike.any(axis=1), F.SPIKE | F.INTERPOLATED, 0)
+    bad |= spike
+
+    good_pre = ~post
+    for j in range(len(axes)):
+        Y[good_pre, j] = D.fill_linear(t[good_pre], Y[good_pre, j], bad[good_pre, j])
+    out = df.copy()
+    out[axes] = Y
+    out["flag"] = flag
+    if post.any():
+        out.loc[post, axes] = np.nan
+        out.loc[post, "flag"] = flag[post] | F.POST_IMPACT
+        if params.drop_post_impact:
+            out = out.loc[~post].reset_index(drop=True)
+    meta.update(
+        impact_time_s=t_impact,
+        switch_times_used_s=sorted(switch_times),
+        n_switch_window=int(sw.sum()),
+        n_dropout_zero=int(zero.any(axis=1).sum()),
+        n_spike=int(spike.any(axis=1).sum()),
+        n_post_impact=int(post.sum()),
+    )
+    out.attrs["meta"] = meta
+    if t_impact is not None:
+        ctx.warn(f"impact detected at t = {t_impact:.3f} s; {int(post.sum())} samples after it removed")
+    return {"accel": out}
+
+
+DESPIKE = Stage(
+    name="despike",
+    func=_run_despike,
+    inputs=("accel",),
+    outputs=("accel",),
+    params=(
+        Param("switch_window_s", "float", 0.5, unit="s", min=0.0, max=2.0,
+              doc="corrupted interval after each gain/range switch (Withers et al.: 1 s; PDS file fills 0.5 s)"),
+        Param("switch_times_s", "list[float]", None, unit="s", doc="extra switch times, entry-relative"),
+        Param("use_reader_switch_times", "bool", True, doc="use the reader's gain_switch_times_s metadata"),
+        Param("zero_half_window", "int", 4, min=1, doc="neighbours each side judging an exact zero"),
+        Param("zero_min_level_m_s2", "float", 0.01, unit="m/s^2", min=0.0,
+              doc="a zero is a dropout when its neighbours' median magnitude exceeds this"),
+        Param("hampel_half_window", "int", 8, min=1, doc="Hampel rolling-window half-width, samples"),
+        Param("hampel_n_sigma", "float", 6.0, min=0, min_exclusive=True, doc="Hampel threshold, robust sigmas"),
+        Param("hampel_floor_m_s2", "float", 0.5, unit="m/s^2", min=0.0,
+              doc="smallest deviation called a spike (quantised records have MAD = 0)"),
+        Param("hampel_max_run", "int", 2, min=1, doc="longest run of outliers still called isolated spikes"),
+        Param("detect_impact", "bool", True, doc="cut the record at impact"),
+        Param("impact_threshold_m_s2", "float", 49.0, unit="m/s^2", min=0, min_exclusive=True,
+              doc="spike threshold on |a| (half of the ~10 g bounce spikes)"),
+        Param("impact_min_duration_s", "float", 0.1, unit="s", min=0.0, doc="shortest impact spike"),
+        Param("impact_max_duration_s", "float", 1.0, unit="s", min=0, min_exclusive=True,
+              doc="longest impact spike (Withers: ~0.5 s)"),
+        Param("impact_min_spikes", "int", 2, min=1, doc="spikes in a series that mark impact"),
+        Param("impact_window_s", "float", 10.0, unit="s", min=0, min_exclusive=True,
+              doc="the series' spikes start within this time of the first"),
+        Param("drop_post_impact", "bool", True, doc="drop post-impact rows (else keep as NaN, POST_IMPACT)"),
+    ),
+    version="1",
+)
+
+
+@hookimpl
+def edlpipe_register_stages():
+    return [DESPIKE]
