@@ -18,7 +18,8 @@ and the covariance is formed (Joseph form) with the gain and Jacobian of the las
 
 State transition matrices (Eq. 11-12) come either from forward finite differences of a ``propagate`` callable
 with the paper's step rule (section III.B: each state is perturbed by min(0.01 % of its value, 1e-4)), or from
-the variational equations dPhi/dt = F(t, X) Phi integrated alongside the state (F = df/dX).
+the variational equations dPhi/dt = F(t, X) Phi integrated alongside the state (F = df/dX); they live in
+:mod:`edlpipe.science.stm` and are re-exported here.
 
 The module is generic over the state dimension and knows nothing about Mars; it uses numpy and scipy only.
 
@@ -38,8 +39,17 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
+
+from .stm import (
+    FD_MAX_STEP,
+    FD_REL_STEP,
+    fd_step_sizes,
+    make_transition,
+    propagate_batched,
+    stm_finite_difference,
+    stm_variational,
+)
 
 __all__ = [
     "FD_REL_STEP",
@@ -51,6 +61,7 @@ __all__ = [
     "stm_finite_difference",
     "propagate_batched",
     "stm_variational",
+    "make_transition",
     "kalman_gain",
     "joseph_update",
     "predict_covariance",
@@ -59,204 +70,6 @@ __all__ = [
     "run_filter",
     "rts_smooth",
 ]
-
-FD_REL_STEP = 1e-4
-"""Relative finite-difference step: 0.01 % of the perturbed state (Christian et al., section III.B)."""
-FD_MAX_STEP = 1e-4
-"""Largest finite-difference step, in the state's own unit (Christian et al., section III.B)."""
-
-
-# --------------------------------------------------------------------------------------------------------------
-# State transition matrices (Eq. 11-12)
-# --------------------------------------------------------------------------------------------------------------
-def fd_step_sizes(X0: np.ndarray, rel_step: float = FD_REL_STEP, max_step: float = FD_MAX_STEP) -> np.ndarray:
-    """Forward-difference perturbation of each state component: ``min(rel_step * |X0_i|, max_step)``.
-
-    A component that is exactly zero would get a zero step; it gets ``max_step`` instead.
-
-    Notes
-    -----
-    Christian et al. section III.B: "the step size is estimated as a 0.01% of the state variable being perturbed
-    or 1e-4, whichever is smaller".
-    """
-    X0 = np.asarray(X0, dtype=float)
-    h = np.minimum(rel_step * np.abs(X0), max_step)
-    return np.where(h > 0.0, h, max_step)
-
-
-def stm_finite_difference(
-    propagate: Callable[[float, float, np.ndarray], np.ndarray],
-    t0: float,
-    t1: float,
-    X0: np.ndarray,
-    *,
-    rel_step: float = FD_REL_STEP,
-    max_step: float = FD_MAX_STEP,
-    batched: bool = False,
-) -> tuple[np.ndarray, np.ndarray]:
-    """State and state transition matrix Phi(t1, t0) by forward finite differences (Christian Eq. 12).
-
-    Parameters
-    ----------
-    propagate : callable
-        ``propagate(t0, t1, X0) -> X1``. With ``batched=True`` it must accept a stack ``(k, n)`` of initial states
-        and return ``(k, n)``; integrating the reference and the n perturbed states as one system makes an
-        adaptive integrator take the same steps for all of them, so its truncation error cancels in the
-        differences (strongly recommended for steps as small as the paper's).
-    t0, t1 : float
-        Start and end time, s.
-    X0 : array (n,)
-        Reference state at ``t0`` (state units).
-    rel_step, max_step : float
-        Step rule of :func:`fd_step_sizes`.
-    batched : bool
-        Whether ``propagate`` accepts a stack of states.
-
-    Returns
-    -------
-    X1 : array (n,)
-        Reference state at ``t1``.
-    Phi : array (n, n)
-        ``Phi[i, j] = dX1_i / dX0_j``.
-    """
-    X0 = np.asarray(X0, dtype=float)
-    n = X0.size
-    h = fd_step_sizes(X0, rel_step, max_step)
-    stack = np.vstack([X0, X0 + np.diag(h)])  # row 0 reference, row j+1 perturbed in component j
-    if batched:
-        out = np.asarray(propagate(t0, t1, stack), dtype=float)
-    else:
-        out = np.array([propagate(t0, t1, row) for row in stack], dtype=float)
-    X1 = out[0]
-    Phi = ((out[1:] - X1) / h[:, None]).T
-    return X1, Phi.reshape(n, n)
-
-
-def propagate_batched(
-    rhs: Callable[..., np.ndarray],
-    t0: float,
-    t1: float,
-    X0: np.ndarray,
-    *,
-    breakpoints: Sequence[float] = (),
-    segment_of: Callable[[float], object] | None = None,
-    method: str = "DOP853",
-    rtol: float = 1e-10,
-    atol: float | Sequence[float] = 1e-10,
-) -> np.ndarray:
-    """Integrate a stack of states as one system: the ``propagate`` of :func:`stm_finite_difference` (batched).
-
-    Parameters
-    ----------
-    rhs : callable
-        ``rhs(t, X)`` (or ``rhs(t, X, seg)`` with ``segment_of``) for a stack ``X`` of shape ``(n, k)`` (one state
-        per column, the convention of :mod:`edlpipe.science.dynamics3dof`), returning ``(n, k)``.
-    t0, t1 : float
-        Start and end time, s (either direction).
-    X0 : array (k, n) or (n,)
-        Initial states, one per row.
-    breakpoints : sequence of float
-        Times where rhs is discontinuous; each piece between them is a separate integration.
-    segment_of : callable, optional
-        ``segment_of(t_mid) -> seg`` passed to rhs for each piece, so a piece never evaluates the next segment's
-        forces at its end point.
-    method, rtol, atol
-        :func:`scipy.integrate.solve_ivp` settings; ``atol`` may be per state component (length n).
-
-    Returns
-    -------
-    X1 : array, shape like X0
-    """
-    X0 = np.asarray(X0, dtype=float)
-    single = X0.ndim == 1
-    stack = np.atleast_2d(X0)
-    k, n = stack.shape
-    atol_vec = np.repeat(np.broadcast_to(np.asarray(atol, float), (n,)), k)
-    y = stack.T.ravel()
-    for a, b in _pieces(t0, t1, breakpoints):
-        seg = segment_of(0.5 * (a + b)) if segment_of is not None else None
-
-        def fun(t, yy, seg=seg):
-            Xs = yy.reshape(n, k)
-            return (rhs(t, Xs) if segment_of is None else rhs(t, Xs, seg)).ravel()
-
-        sol = solve_ivp(fun, (a, b), y, method=method, rtol=rtol, atol=atol_vec)
-        if not sol.success:
-            raise RuntimeError(f"batched propagation failed on [{a}, {b}] s: {sol.message}")
-        y = sol.y[:, -1]
-    out = y.reshape(n, k).T
-    return out[0].copy() if single else out.copy()
-
-
-def stm_variational(
-    f: Callable[..., np.ndarray],
-    jac: Callable[..., np.ndarray],
-    t0: float,
-    t1: float,
-    X0: np.ndarray,
-    *,
-    breakpoints: Sequence[float] = (),
-    segment_of: Callable[[float], object] | None = None,
-    method: str = "RK45",
-    rtol: float = 1e-10,
-    atol: float | Sequence[float] = 1e-10,
-) -> tuple[np.ndarray, np.ndarray]:
-    """State and state transition matrix by integrating dX/dt = f(t, X), dPhi/dt = F(t, X) Phi, Phi(t0) = I.
-
-    Parameters
-    ----------
-    f : callable
-        ``f(t, X) -> dX/dt`` for one state ``(n,)`` (``f(t, X, seg)`` when ``segment_of`` is given).
-    jac : callable
-        ``jac(t, X) -> F (n, n)``, the Jacobian df/dX (analytic, e.g. of Christian Eq. 1-6); same signature
-        rule as ``f``.
-    t0, t1 : float
-        Start and end time, s.
-    X0 : array (n,)
-        State at ``t0``.
-    breakpoints : sequence of float
-        Times where f is discontinuous (flight-segment boundaries); the integration restarts there. A
-        discontinuity at a fixed *time* needs no jump in Phi.
-    segment_of : callable, optional
-        ``segment_of(t_mid) -> seg`` handed to ``f`` and ``jac`` for each piece.
-    method, rtol, atol
-        Passed to :func:`scipy.integrate.solve_ivp`. ``atol`` (scalar or length n) applies to the state; the
-        Phi entries get the smallest of those values.
-
-    Returns
-    -------
-    X1 : array (n,)
-    Phi : array (n, n)
-    """
-    X0 = np.asarray(X0, dtype=float)
-    n = X0.size
-    atol_vec = np.concatenate([np.broadcast_to(np.asarray(atol, float), (n,)),
-                               np.full(n * n, float(np.min(atol)))])
-    y = np.concatenate([X0, np.eye(n).ravel()])
-    for a, b in _pieces(t0, t1, breakpoints):
-        args = () if segment_of is None else (segment_of(0.5 * (a + b)),)
-
-        def rhs(t, yy, args=args):
-            X = yy[:n]
-            Phi = yy[n:].reshape(n, n)
-            return np.concatenate([np.asarray(f(t, X, *args), float).ravel(), (jac(t, X, *args) @ Phi).ravel()])
-
-        sol = solve_ivp(rhs, (a, b), y, method=method, rtol=rtol, atol=atol_vec)
-        if not sol.success:
-            raise RuntimeError(f"variational STM integration failed on [{a}, {b}] s: {sol.message}")
-        y = sol.y[:, -1]
-    return y[:n].copy(), y[n:].reshape(n, n).copy()
-
-
-def _pieces(t0: float, t1: float, breakpoints: Sequence[float]) -> list[tuple[float, float]]:
-    """Sub-intervals of [t0, t1] (either direction) cut at the breakpoints strictly inside."""
-    lo, hi = min(t0, t1), max(t0, t1)
-    inner = sorted(b for b in breakpoints if lo < b < hi)
-    if t1 < t0:
-        inner = inner[::-1]
-    edges = [t0, *inner, t1]
-    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b != a]
-
 
 # --------------------------------------------------------------------------------------------------------------
 # Covariance algebra (Eq. 21, 22, 24)
