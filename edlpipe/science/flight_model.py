@@ -1,0 +1,413 @@
+"""Flight model for 3-DOF trajectory propagation with flight segments (Christian et al. sections IV.D, V.B, V.E).
+
+A :class:`FlightModel` holds the vehicle's flight segments (start/end time, mass, reference area, aerodynamics
+per segment: Christian Table 3), an atmosphere (density and sound speed versus altitude), a parachute with the
+inflation-curve drag build-up (Christian Eq. 32), a radial gravity model and the planet's rotation rate. Its
+right-hand side is Christian Eq. 1-6 (:func:`edlpipe.science.dynamics3dof.eom`, gamma POSITIVE DOWN) with drag
+only: the spin-stabilised Pathfinder capsule's normal force averages out (Christian section V.E), so lift is zero.
+
+Drag per unit mass in a segment::
+
+    D/m = q [C_D(alpha, Mach) S_capsule + C_D0 S_0 f(t)] / m,    q = rho V^2 / 2
+    f(t) = ((t - t_SI) / (t_FI - t_SI))^n for t_SI <= t <= t_FI, 1 after full inflation   (Eq. 32)
+
+with C_D = C_A cos(alpha) + C_N sin(alpha) from the capsule aero model (C_D = C_A for alpha = 0). The sensed axial
+acceleration (what an accelerometer along the symmetry axis measures) is q [C_A S + C_D0 S_0 f(t)] / m.
+
+:meth:`FlightModel.propagate` integrates with :func:`scipy.integrate.solve_ivp` (DOP853 by default, rtol 1e-10)
+piece by piece between *breakpoints* -- segment boundaries and the inflation start/full-inflation times -- so no
+step ever crosses a discontinuity of the right-hand side or of its derivative; the state is continuous across
+them (a mass drop changes the acceleration, not the velocity).
+
+References
+----------
+Christian, J. A., Verges, A. M., Braun, R. D., "Statistical Reconstruction of Mars Entry, Descent, and Landing
+Trajectories and Atmospheric Profiles", AIAA 2007-6192: Eq. 1-6, 32; sections IV.D, V.B (Table 3), V.E.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .dynamics3dof import GAMMA, PHI, R, V, eom
+from .dynamics3dof import jacobian as eom_jacobian
+
+__all__ = ["Parachute", "FlightSegment", "TabulatedAtmosphere", "PropagationResult", "FlightModel"]
+
+DEFAULT_RTOL = 1e-10
+DEFAULT_ATOL = (1e-4, 1e-12, 1e-12, 1e-7, 1e-11, 1e-11)  # m, rad, rad, m/s, rad, rad
+
+
+@dataclass(frozen=True)
+class Parachute:
+    """Parachute drag with the inflation-curve method (Christian Eq. 32).
+
+    Attributes
+    ----------
+    cd0 : float
+        Fully inflated drag coefficient C_D0 (Christian: 0.41 (Desai et al.) or 0.50 (Spencer et al.)).
+    area_m2 : float
+        Nominal area S_0, m^2 (Pathfinder 127.6 m^2, Christian Table 6).
+    inflation_start_s, full_inflation_s : float
+        t_SI and t_FI, s from entry (Pathfinder 172.2 s and 172.7 s, Christian Table 2).
+    exponent : float
+        Inflation-curve exponent n (not given by Christian; a parameter).
+    """
+
+    cd0: float
+    area_m2: float
+    inflation_start_s: float
+    full_inflation_s: float
+    exponent: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not self.full_inflation_s > self.inflation_start_s:
+            raise ValueError("parachute full_inflation_s must be after inflation_start_s")
+
+    def inflation_fraction(self, t_s):
+        """f(t) of Eq. 32: 0 before t_SI, ((t - t_SI)/(t_FI - t_SI))^n during inflation, 1 afterwards."""
+        x = (np.asarray(t_s, float) - self.inflation_start_s) / (self.full_inflation_s - self.inflation_start_s)
+        return np.clip(x, 0.0, 1.0) ** self.exponent
+
+    def drag_area_m2(self, t_s):
+        """C_D0 S_0 f(t), m^2; the parachute force is q times this (Eq. 32)."""
+        return self.cd0 * self.area_m2 * self.inflation_fraction(t_s)
+
+
+@dataclass(frozen=True)
+class FlightSegment:
+    """One flight segment (a row of Christian Table 3).
+
+    Attributes
+    ----------
+    start_s, end_s : float
+        Segment time span, s from entry.
+    mass_kg : float
+        Vehicle mass during the segment.
+    ref_area_m2 : float
+        Aerodynamic reference area of the capsule model, m^2.
+    aero : object or None
+        Capsule aero model with ``coefficients(alpha_rad, mach, knudsen=None) -> (C_A, C_N)``; None for no
+        capsule drag.
+    parachute : bool
+        Whether the parachute (the model's :class:`Parachute`) adds drag in this segment.
+    """
+
+    start_s: float
+    end_s: float
+    mass_kg: float
+    ref_area_m2: float
+    aero: Any = None
+    parachute: bool = False
+
+
+class TabulatedAtmosphere:
+    """Density and sound speed versus altitude from a table; log-linear density, exponential extrapolation.
+
+    Parameters
+    ----------
+    alt_m, rho_kg_m3 : array_like
+        Profile samples (any order; duplicate altitudes are averaged out by sorting, not an error).
+    sound_speed_m_s : array_like, optional
+        Speed of sound at the samples (linear interpolation, held constant outside); without it Mach is computed
+        with ``default_sound_speed_m_s``.
+    default_sound_speed_m_s : float
+        Used when no sound-speed column is given.
+
+    Notes
+    -----
+    ln rho is interpolated linearly in altitude (exact for an exponential atmosphere); above and below the table
+    the end slopes d(ln rho)/dh of the outermost 2 km are continued (isothermal extrapolation).
+    """
+
+    def __init__(self, alt_m, rho_kg_m3, sound_speed_m_s=None, default_sound_speed_m_s: float = 220.0,
+                 extrapolation_span_m: float = 2000.0):
+        h = np.asarray(alt_m, float)
+        rho = np.asarray(rho_kg_m3, float)
+        ok = np.isfinite(h) & np.isfinite(rho) & (rho > 0)
+        order = np.argsort(h[ok], kind="stable")
+        self._h = h[ok][order]
+        self._lnrho = np.log(rho[ok][order])
+        if self._h.size < 2:
+            raise ValueError("atmosphere table needs at least two positive densities")
+        self._slope_lo = self._end_slope(self._h <= self._h[0] + extrapolation_span_m)
+        self._slope_hi = self._end_slope(self._h >= self._h[-1] - extrapolation_span_m)
+        if sound_speed_m_s is not None:
+            self._a = np.asarray(sound_speed_m_s, float)[ok][order]
+        else:
+            self._a = np.full_like(self._h, default_sound_speed_m_s)
+
+    def _end_slope(self, sel):
+        if sel.sum() >= 2 and np.ptp(self._h[sel]) > 0:
+            return float(np.polyfit(self._h[sel], self._lnrho[sel], 1)[0])
+        return float((self._lnrho[-1] - self._lnrho[0]) / (self._h[-1] - self._h[0]))
+
+    def log_density(self, alt_m):
+        """ln rho at ``alt_m`` (rho in kg/m^3)."""
+        h = np.asarray(alt_m, float)
+        out = np.interp(h, self._h, self._lnrho)
+        out = np.where(h < self._h[0], self._lnrho[0] + self._slope_lo * (h - self._h[0]), out)
+        return np.where(h > self._h[-1], self._lnrho[-1] + self._slope_hi * (h - self._h[-1]), out)
+
+    def density(self, alt_m):
+        """Density, kg/m^3."""
+        return np.exp(self.log_density(alt_m))
+
+    def sound_speed(self, alt_m):
+        """Speed of sound, m/s."""
+        return np.interp(np.asarray(alt_m, float), self._h, self._a)
+
+
+@dataclass
+class PropagationResult:
+    """Output of :meth:`FlightModel.propagate`.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        Requested output times, s (sorted ascending).
+    X : ndarray (N, 6)
+        State at ``t``: (r, theta, phi, V_r, gamma positive down, psi) in m, rad, m/s.
+    pieces : list of (float, float)
+        Integration intervals between breakpoints, in integration order.
+    steps : list of ndarray
+        The integrator's step times within each piece (for checks that no step crosses a breakpoint).
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    pieces: list = field(default_factory=list)
+    steps: list = field(default_factory=list)
+
+
+class FlightModel:
+    """Vehicle, atmosphere and planet for Christian Eq. 1-6 with flight segments.
+
+    Parameters
+    ----------
+    segments : sequence of FlightSegment
+        Contiguous segments in time order.
+    atmosphere : object
+        ``density(alt_m)`` and optionally ``sound_speed(alt_m)`` (e.g. :class:`TabulatedAtmosphere`).
+    gravity : object
+        ``radial(r_m, lat_rad) -> g`` (positive toward the centre) and optionally ``radial_gradient(r_m, lat_rad)``.
+    omega_rad_s : float
+        Planet rotation rate, rad/s.
+    r_ref_m : float
+        Radius of zero altitude, m (spherical planet; Pathfinder: landing-site radius 3389.715 km).
+    parachute : Parachute, optional
+        Needed when a segment has ``parachute=True``.
+    alpha_rad : float or callable
+        Total angle of attack, constant or ``alpha_rad(t_s)``.
+    mach_for_aero : float, optional
+        If given, aero coefficients are evaluated at this fixed Mach number (tests; no sound speed needed).
+    """
+
+    def __init__(self, segments: Sequence[FlightSegment], atmosphere, gravity, omega_rad_s: float, r_ref_m: float,
+                 parachute: Parachute | None = None, alpha_rad: float | Callable = 0.0,
+                 mach_for_aero: float | None = None):
+        self.segments = tuple(sorted(segments, key=lambda s: s.start_s))
+        if not self.segments:
+            raise ValueError("flight model needs at least one segment")
+        for a, b in zip(self.segments[:-1], self.segments[1:]):
+            if abs(a.end_s - b.start_s) > 1e-9:
+                raise ValueError(f"flight segments must be contiguous: {a.end_s} s != {b.start_s} s")
+        if any(s.parachute for s in self.segments) and parachute is None:
+            raise ValueError("a segment uses the parachute but no Parachute was given")
+        self.atmosphere = atmosphere
+        self.gravity = gravity
+        self.omega_rad_s = float(omega_rad_s)
+        self.r_ref_m = float(r_ref_m)
+        self.parachute = parachute
+        self.alpha_rad = alpha_rad
+        self.mach_for_aero = mach_for_aero
+        self._starts = np.array([s.start_s for s in self.segments])
+        self._mass = np.array([s.mass_kg for s in self.segments])
+        self._area = np.array([s.ref_area_m2 for s in self.segments])
+        self._chute = np.array([s.parachute for s in self.segments])
+
+    # ------------------------------------------------------------------ segment bookkeeping
+    @property
+    def t_start_s(self) -> float:
+        return float(self.segments[0].start_s)
+
+    @property
+    def t_end_s(self) -> float:
+        return float(self.segments[-1].end_s)
+
+    def breakpoints(self) -> np.ndarray:
+        """Times where the right-hand side or its time derivative jumps: segment boundaries, t_SI, t_FI."""
+        pts = [s.start_s for s in self.segments] + [self.segments[-1].end_s]
+        if self.parachute is not None:
+            pts += [self.parachute.inflation_start_s, self.parachute.full_inflation_s]
+        return np.unique(np.asarray(pts, float))
+
+    def segment_index(self, t_s):
+        """Index of the segment containing ``t_s`` (a boundary belongs to the later segment)."""
+        idx = np.searchsorted(self._starts, np.asarray(t_s, float), side="right") - 1
+        return np.clip(idx, 0, len(self.segments) - 1)
+
+    # ------------------------------------------------------------------ forces
+    def _alpha(self, t):
+        return self.alpha_rad(t) if callable(self.alpha_rad) else np.full(np.shape(t), float(self.alpha_rad))
+
+    def aero_terms(self, t_s, X, seg=None):
+        """Dynamic pressure and drag/axial areas at (t, X).
+
+        Returns
+        -------
+        q_pa, drag_area_m2, axial_area_m2, mass_kg : ndarray
+            q = rho V^2 / 2; C_D S + C_D0 S_0 f(t) and C_A S + C_D0 S_0 f(t) (m^2); the segment's mass.
+        """
+        X = np.asarray(X, float)
+        scalar = X.ndim == 1
+        X2 = X[:, None] if scalar else X
+        t = np.broadcast_to(np.asarray(t_s, float), X2[0].shape).astype(float)
+        idx = self.segment_index(t) if seg is None else np.full(t.shape, int(seg))
+        alt = X2[R] - self.r_ref_m
+        v = X2[V]
+        q = 0.5 * self.atmosphere.density(alt) * v ** 2
+        cd_area = np.zeros(t.shape)
+        ca_area = np.zeros(t.shape)
+        for k in np.unique(idx):  # loop over the few segments present, not over samples
+            s = self.segments[int(k)]
+            sel = idx == k
+            if s.aero is not None:
+                alpha = np.broadcast_to(np.asarray(self._alpha(t[sel]), float), t[sel].shape)
+                C_A, C_N = s.aero.coefficients(alpha, self._mach(alt[sel], v[sel]))
+                C_A = np.broadcast_to(np.asarray(C_A, float), alpha.shape)
+                C_N = np.broadcast_to(np.asarray(C_N, float), alpha.shape)
+                cd_area[sel] = (C_A * np.cos(alpha) + C_N * np.sin(alpha)) * s.ref_area_m2
+                ca_area[sel] = C_A * s.ref_area_m2
+            if s.parachute:
+                chute = self.parachute.drag_area_m2(t[sel])
+                cd_area[sel] += chute
+                ca_area[sel] += chute
+        m = self._mass[idx]
+        if scalar:
+            return q[0], cd_area[0], ca_area[0], m[0]
+        return q, cd_area, ca_area, m
+
+    def _mach(self, alt, v):
+        if self.mach_for_aero is not None:
+            return np.full(np.shape(v), float(self.mach_for_aero))
+        a = self.atmosphere.sound_speed(alt) if hasattr(self.atmosphere, "sound_speed") else 220.0
+        return v / a
+
+    def drag_acceleration(self, t_s, X, seg=None):
+        """Specific drag D/m, m/s^2."""
+        q, cd_area, _, m = self.aero_terms(t_s, X, seg)
+        return q * cd_area / m
+
+    def axial_acceleration(self, t_s, X):
+        """Sensed acceleration along the symmetry axis, q (C_A S + C_D0 S_0 f(t)) / m, m/s^2 (positive).
+
+        ``t_s`` scalar with ``X`` (6,), or ``t_s`` (N,) with ``X`` (6, N).
+        """
+        q, _, ca_area, m = self.aero_terms(t_s, X)
+        return q * ca_area / m
+
+    def gravity_radial(self, X):
+        """Radial gravity g (positive toward the centre), m/s^2."""
+        return np.asarray(self.gravity.radial(X[R], X[PHI]), float)
+
+    # ------------------------------------------------------------------ dynamics
+    def rhs(self, t_s, X, seg=None):
+        """dX/dt, Christian Eq. 1-6 (lift zero), for X (6,) or (6, N)."""
+        X = np.asarray(X, float)
+        D = self.drag_acceleration(t_s, X, seg)
+        return eom(X, D, 0.0, 0.0, self.gravity_radial(X), self.omega_rad_s)
+
+    def jacobian(self, t_s, X, seg=None):
+        """d(dX/dt)/dX (6, 6) at one state: analytic Jacobian of Eq. 1-6 (dynamics3dof.jacobian) with the drag
+        partials dD/dr and dD/dV from central differences of the drag model (density, Mach dependence)."""
+        X = np.asarray(X, float)
+        D = float(self.drag_acceleration(t_s, X, seg))
+        hr = max(1e-6 * X[R], 1.0)
+        hv = max(1e-6 * X[V], 1e-6)
+        Xs = np.repeat(X[:, None], 4, axis=1)
+        Xs[R, 0] += hr
+        Xs[R, 1] -= hr
+        Xs[V, 2] += hv
+        Xs[V, 3] -= hv
+        Dp = self.drag_acceleration(np.full(4, float(t_s)), Xs, seg)
+        dD_dr = (Dp[0] - Dp[1]) / (2 * hr)
+        dD_dV = (Dp[2] - Dp[3]) / (2 * hv)
+        g = float(self.gravity_radial(X))
+        if hasattr(self.gravity, "radial_gradient"):
+            dg_dr = float(self.gravity.radial_gradient(X[R], X[PHI]))
+        else:
+            dg_dr = -2.0 * g / X[R]
+        return eom_jacobian(X, D, 0.0, 0.0, g, self.omega_rad_s, dD_dr=dD_dr, dD_dV=dD_dV, dg_dr=dg_dr)
+
+    # ------------------------------------------------------------------ integration
+    def propagate(self, X0, t0_s: float, t_eval_s, *, method: str = "DOP853", rtol: float = DEFAULT_RTOL,
+                  atol=DEFAULT_ATOL) -> PropagationResult:
+        """Integrate from (t0, X0) to every time in ``t_eval_s`` (forward and/or backward).
+
+        Parameters
+        ----------
+        X0 : array (6,)
+            State at ``t0_s``.
+        t0_s : float
+            Initial time, s.
+        t_eval_s : array_like
+            Output times, s; sorted on output.
+        method, rtol, atol
+            :func:`scipy.integrate.solve_ivp` settings (adaptive Runge-Kutta; DOP853 or RK45).
+
+        Returns
+        -------
+        PropagationResult
+
+        Notes
+        -----
+        The time span is cut at every breakpoint (:meth:`breakpoints`) and each piece is a separate solve_ivp
+        call with the piece's own segment held fixed, so no step crosses a boundary; outputs inside a piece come
+        from the integrator's dense output, boundary outputs from the exact end state of a piece.
+        """
+        t_eval = np.sort(np.asarray(t_eval_s, float).ravel())
+        X0 = np.asarray(X0, float)
+        out = np.full((t_eval.size, 6), np.nan)
+        res = PropagationResult(t_eval, out)
+        bps = self.breakpoints()
+        for direction in (1.0, -1.0):
+            mask = (t_eval > t0_s) if direction > 0 else (t_eval < t0_s)
+            if not mask.any():
+                continue
+            t_far = t_eval[mask].max() if direction > 0 else t_eval[mask].min()
+            inner = np.sort(bps[(bps - t0_s) * direction > 0])
+            inner = inner[(inner - t_far) * direction < 0]
+            edges = np.concatenate([[t0_s], inner if direction > 0 else inner[::-1], [t_far]])
+            y = X0.copy()
+            for a, b in zip(edges[:-1], edges[1:]):
+                seg = int(self.segment_index(0.5 * (a + b)))
+                sol = solve_ivp(lambda t, x: self.rhs(t, x, seg), (a, b), y, method=method, rtol=rtol,
+                                atol=np.asarray(atol, float), dense_output=True)
+                if not sol.success:
+                    raise RuntimeError(f"trajectory integration failed on [{a:g}, {b:g}] s: {sol.message}")
+                lo, hi = min(a, b), max(a, b)
+                sel = mask & (t_eval >= lo) & (t_eval <= hi)
+                if sel.any():
+                    out[sel] = sol.sol(t_eval[sel]).T
+                at_end = mask & (t_eval == b)
+                out[at_end] = sol.y[:, -1]
+                res.pieces.append((float(a), float(b)))
+                res.steps.append(sol.t.copy())
+                y = sol.y[:, -1]
+        out[t_eval == t0_s] = X0
+        return res
+
+    def propagate_to(self, t0_s: float, t1_s: float, X0):
+        """State at ``t1_s`` from ``X0`` at ``t0_s`` (the ``propagate(t0, t1, X0)`` callable of
+        :func:`edlpipe.science.kalman.stm_finite_difference`; X0 may be a stack (k, 6))."""
+        X0 = np.asarray(X0, float)
+        if X0.ndim == 2:
+            return np.array([self.propagate_to(t0_s, t1_s, x) for x in X0])
+        if t1_s == t0_s:
+            return X0.copy()
+        return self.propagate(X0, t0_s, [t1_s]).X[0]
