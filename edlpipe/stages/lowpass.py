@@ -1,1 +1,87 @@
-"""Built-in lowpass stages and models (being written)."""
+"""The ``lowpass`` stage: zero-phase Butterworth low-pass of accelerometer axes.
+
+Adapter over :mod:`edlpipe.science.signal` (Karlgaard & Tynis 2019: 2nd order, 5 Hz, forward and backward; the
+trajectory integration itself uses the unfiltered data). A non-uniform or gappy record is linearly resampled onto
+a uniform grid at ``resample_hz`` first (grid anchored on the last sample so a uniform tail keeps its own sample
+times); without ``resample_hz`` it is refused with :class:`~edlpipe.science.signal.NonUniformSamplingError`.
+
+Flags of the output rows: a grid point that coincides with an input sample keeps that sample's flag; any other
+grid point gets INTERPOLATED, the OR of its two bracketing samples' flags, and LOW_RATE exactly when the sample
+that closes its interval is LOW_RATE (i.e. the point was interpolated across a 1 Hz interval, not measured).
+NaN input (e.g. post-impact rows kept by despike) is refused: despike first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from edlpipe import Param, Stage, hookimpl
+from edlpipe.science import flags as F
+from edlpipe.science.signal import check_uniform, is_uniform, lowpass_filtfilt, resample_uniform
+
+__all__ = ["LOWPASS"]
+
+_AXES = ("a_x_m_s2", "a_y_m_s2", "a_z_m_s2")
+
+
+def _run_lowpass(inputs, params, ctx):
+    """Zero-phase Butterworth low-pass (second-order sections, forward-backward) of the acceleration axes."""
+    df = inputs["accel"]
+    axes = [c for c in _AXES if c in df.columns]
+    if not axes:
+        raise ValueError("lowpass: input has no a_x_m_s2 / a_y_m_s2 / a_z_m_s2 column")
+    t = df["t_s"].to_numpy(dtype=float)
+    Y = df[axes].to_numpy(dtype=float)
+    flag = df["flag"].to_numpy(dtype=np.int64) if "flag" in df.columns else np.zeros(t.size, np.int64)
+    if not np.all(np.isfinite(Y)):
+        n = int((~np.isfinite(Y)).any(axis=1).sum())
+        raise ValueError(f"lowpass: {n} row(s) have NaN/inf accelerations; run despike (fill) first")
+    meta = dict(df.attrs.get("meta", {}))
+    resampled = False
+    if params.resample_hz is None or is_uniform(t):
+        fs = 1.0 / check_uniform(t)  # raises NonUniformSamplingError with the offending interval
+        t_new, Y_new, flag_new = t, Y, flag
+    else:
+        t_new, Y_new, on = resample_uniform(t, Y, params.resample_hz, anchor_s=t[-1])
+        fs = params.resample_hz
+        k = np.clip(np.searchsorted(t, t_new, side="left"), 1, t.size - 1)  # interval (t[k-1], t[k]]
+        nearest = np.where(np.abs(t[k] - t_new) < np.abs(t[k - 1] - t_new), k, k - 1)
+        interp_flag = (flag[k - 1] | flag[k]) & ~np.int64(F.LOW_RATE)
+        interp_flag |= F.INTERPOLATED | (flag[k] & F.LOW_RATE)
+        flag_new = np.where(on, flag[nearest], interp_flag).astype(np.int64)
+        resampled = True
+        ctx.warn(f"lowpass: non-uniform input resampled to {fs:g} Hz ({int((~on).sum())} interpolated points)")
+    out_Y = lowpass_filtfilt(Y_new, fs, params.order, params.cutoff_hz)
+    out = df.iloc[:0].copy() if resampled else df.copy()
+    if resampled:
+        out = out.reindex(range(t_new.size))
+        out["t_s"] = t_new
+    out[axes] = out_Y
+    out["flag"] = flag_new
+    out = out.reset_index(drop=True)
+    meta.update(lowpass_order=int(params.order), lowpass_cutoff_hz=float(params.cutoff_hz),
+                lowpass_fs_hz=float(fs), lowpass_method="Butterworth, sosfiltfilt (zero phase)",
+                resampled=resampled)
+    out.attrs["meta"] = meta
+    return {"accel": out}
+
+
+LOWPASS = Stage(
+    name="lowpass",
+    func=_run_lowpass,
+    inputs=("accel",),
+    outputs=("accel",),
+    params=(
+        Param("order", "int", 2, min=1, max=10, doc="Butterworth order of one pass (Karlgaard & Tynis: 2)"),
+        Param("cutoff_hz", "float", 5.0, unit="Hz", min=0, min_exclusive=True,
+              doc="-3 dB frequency of one pass (Karlgaard & Tynis: 5 Hz)"),
+        Param("resample_hz", "float", None, unit="Hz", min=0, min_exclusive=True,
+              doc="resample non-uniform input to this rate first; unset = refuse non-uniform input"),
+    ),
+    version="1",
+)
+
+
+@hookimpl
+def edlpipe_register_stages():
+    return [LOWPASS]
