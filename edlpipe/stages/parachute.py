@@ -1,1 +1,171 @@
-"""Built-in parachute stages and models (being written)."""
+"""Built-in parachute stages: ``fit_altimeter`` and ``parachute_cd_monte_carlo`` (Christian, Verges & Braun Sec. VI).
+
+``fit_altimeter`` (input ``altimeter``: ``t_s``, ``h_agl_m``; output ``altimeter_fit``): polynomial fits of order
+2, 3, 4 over +-5 s around the time the heights pass ``h_target_m`` (:mod:`edlpipe.science.polyfit`), one row per
+order: ``fit_order``, ``t_eval_s``, ``h_target_m``, ``h_agl_m``, ``h_agl_sigma_m``, ``v_m_s`` (= -dh/dt),
+``v_sigma_m_s``, ``decel_m_s2`` (= d2h/dt2, Eq. 34), ``decel_sigma_m_s2``, ``residual_rms_m``, ``n_points``,
+``half_window_s``, and ``coef_k_m_s{k}`` (coefficient of (t - t_eval)^k, k = 0..4, NaN above the order; unit
+m/s^k).
+
+``parachute_cd_monte_carlo`` (optional input ``altimeter_fit``): samples the ``inputs`` table (distributions as
+data, :func:`edlpipe.sampling.parse_distributions`) with per-sample streams from ``seed`` and evaluates Eq. 38 and
+Eq. 40 (:func:`edlpipe.science.parachute.cd_estimates`). Outputs
+
+- ``parachute_cd_summary``: one row per ``case`` (``quasi_steady`` | ``with_deceleration``): ``cd_mean``,
+  ``cd_std``, ``cd_3sigma`` (3 x sample std), ``cd_p0_135``, ``cd_p99_865`` (exact 0.135 / 99.865 % quantiles),
+  ``n_samples``, ``seed``, ``decel_m_s2``, ``h_eval_m``;
+- ``parachute_cd_samples``: sample ``index``, every input (names with units, e.g. ``A_par_m2``, ``T_k``,
+  ``p_surface_pa``, ``v_m_s``), ``rho_kg_m3``, ``cd_quasi_steady``, ``cd_with_deceleration`` -- the first
+  ``max_stored_samples`` samples (all of them unless the run is larger);
+- ``parachute_cd_sensitivity``: ``input``, ``case``, ``variance_share`` (first-order share of the C_D variance,
+  linear model; ``attrs["meta"]["r2"]`` gives the model's R^2 per case).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pandas as pd
+
+from edlpipe import Input, Param, Stage, hookimpl
+from edlpipe.sampling import parse_distributions, run_monte_carlo
+from edlpipe.science import parachute as pc
+from edlpipe.science.polyfit import fit_at_height
+
+__all__ = ["FIT_ALTIMETER", "PARACHUTE_CD_MONTE_CARLO", "CASES"]
+
+CASES = {"quasi_steady": "cd_quasi_steady", "with_deceleration": "cd_with_deceleration"}
+_MAX_ORDER = 4
+
+
+def _run_fit_altimeter(inputs, params, ctx):
+    """Fit h(t) polynomials around a height crossing: height, descent speed and deceleration with 1-sigma."""
+    df = inputs["altimeter"]
+    orders = [int(k) for k in params.orders]
+    if not orders or any(k < 2 or k > _MAX_ORDER for k in orders):
+        raise ValueError(f"orders must be integers 2..{_MAX_ORDER}; got {params.orders!r}")
+    fits = fit_at_height(df["t_s"].to_numpy(float), df["h_agl_m"].to_numpy(float), params.h_target_m, orders,
+                         params.half_window_s)
+    rows = []
+    for f in fits:
+        row = {
+            "fit_order": f.order, "t_eval_s": f.t_eval_s, "h_target_m": params.h_target_m,
+            "h_agl_m": f.h_m, "h_agl_sigma_m": f.h_sigma_m, "v_m_s": f.v_m_s, "v_sigma_m_s": f.v_sigma_m_s,
+            "decel_m_s2": f.decel_m_s2, "decel_sigma_m_s2": f.decel_sigma_m_s2,
+            "residual_rms_m": f.residual_rms_m, "n_points": f.n_points, "half_window_s": params.half_window_s,
+        }
+        for k in range(_MAX_ORDER + 1):
+            row[f"coef_k_m_s{k}"] = float(f.coef[k]) if k <= f.order else np.nan
+        rows.append(row)
+    out = pd.DataFrame(rows)
+    out.attrs["units"] = {"fit_order": "1", "n_points": "1", **{f"coef_k_m_s{k}": f"m/s^{k}" for k in range(5)}}
+    out.attrs["meta"] = {"method": "least squares in t - t_eval (Christian Sec. VI.B, Eq. 41-42)"}
+    return {"altimeter_fit": out}
+
+
+def _deceleration(inputs, params) -> tuple[float, str]:
+    if params.deceleration_source == "given":
+        if params.deceleration_m_s2 is None:
+            raise ValueError("deceleration_source = 'given' needs deceleration_m_s2")
+        return float(params.deceleration_m_s2), "given"
+    fit = inputs.get("altimeter_fit")
+    if fit is None:
+        raise ValueError("deceleration_source = 'altimeter_fit' needs the altimeter_fit input wired")
+    rows = fit.loc[fit["fit_order"] == params.fit_order]
+    if rows.empty:
+        raise ValueError(f"altimeter_fit has no fit of order {params.fit_order}; has {sorted(fit['fit_order'])}")
+    return float(rows["decel_m_s2"].iloc[0]), f"altimeter_fit order {params.fit_order}"
+
+
+def _run_parachute_cd(inputs, params, ctx):
+    """Monte Carlo of the parachute C_D, quasi-steady (Eq. 38) and with the deceleration term (Eq. 40)."""
+    dists = parse_distributions(params.inputs)
+    missing = sorted(set(pc.INPUT_NAMES) - {d.name for d in dists})
+    extra = sorted({d.name for d in dists} - set(pc.INPUT_NAMES))
+    if missing or extra:
+        raise ValueError(f"inputs: missing {missing}, unknown {extra}; expected {list(pc.INPUT_NAMES)}")
+    decel, decel_src = _deceleration(inputs, params)
+    model = functools.partial(pc.cd_estimates, h_eval_m=params.h_eval_m, decel_m_s2=decel,
+                              molar_mass_kg_kmol=params.molar_mass_kg_kmol)
+    outputs = ["rho_kg_m3", *CASES.values()]
+    res = run_monte_carlo(
+        model, dists, params.n_samples, params.seed, outputs, chunk_size=params.chunk_size,
+        executor=params.executor, scheduler_address=params.scheduler_address, n_workers=params.n_workers,
+        keep_samples=params.max_stored_samples, progress=lambda done, total: ctx.progress(done, total, "chunks"))
+    lo, hi = 0.00135, 0.99865
+    summary = pd.DataFrame([{
+        "case": case, "cd_mean": res.mean[col], "cd_std": res.std[col], "cd_3sigma": 3.0 * res.std[col],
+        "cd_p0_135": res.quantiles[(col, lo)], "cd_p99_865": res.quantiles[(col, hi)],
+        "n_samples": int(res.n_samples), "seed": int(res.seed),
+        "decel_m_s2": decel if case == "with_deceleration" else 0.0, "h_eval_m": params.h_eval_m,
+    } for case, col in CASES.items()])
+    meta = {"deceleration_source": decel_src, "molar_mass_kg_kmol": params.molar_mass_kg_kmol,
+            "gas_constant_j_kg_k": pc.R_UNIVERSAL_J_KMOL_K / params.molar_mass_kg_kmol,
+            "executor": params.executor, "streams": "Philox4x64 per sample, key SeedSequence(seed)"}
+    summary.attrs["units"] = {"case": "1", "cd_mean": "1", "cd_std": "1", "cd_3sigma": "1", "cd_p0_135": "1",
+                              "cd_p99_865": "1", "n_samples": "1", "seed": "1"}
+    summary.attrs["meta"] = meta
+
+    samples = pd.DataFrame({"index": np.arange(len(res.samples.get("cd_quasi_steady", [])), dtype=np.int64),
+                            **{k: v for k, v in res.samples.items()}})
+    if params.max_stored_samples < params.n_samples:
+        ctx.warn(f"parachute_cd_samples holds the first {params.max_stored_samples} of {params.n_samples} samples")
+    samples.attrs["units"] = {"index": "1", "C_D_bs": "1", "C_D_lan": "1", "cd_quasi_steady": "1",
+                              "cd_with_deceleration": "1"}
+    samples.attrs["meta"] = {**meta, "n_samples_total": int(params.n_samples), "seed": int(params.seed)}
+
+    rows, r2 = [], {}
+    for case, col in CASES.items():
+        shares, r2[case] = res.variance_shares(col)
+        for d in dists:
+            rows.append({"input": d.name, "case": case, "variance_share": float(shares.get(d.name, 0.0))})
+    sens = pd.DataFrame(rows)
+    sens.attrs["units"] = {"input": "1", "case": "1", "variance_share": "1"}
+    sens.attrs["meta"] = {"method": "first-order, linear (standardised regression) model", "r2": r2}
+    return {"parachute_cd_summary": summary, "parachute_cd_samples": samples, "parachute_cd_sensitivity": sens}
+
+
+FIT_ALTIMETER = Stage(
+    name="fit_altimeter",
+    func=_run_fit_altimeter,
+    inputs=(Input("altimeter", doc="radar-altimeter samples: t_s, h_agl_m"),),
+    outputs=("altimeter_fit",),
+    params=(
+        Param("h_target_m", "float", 1000.0, unit="m", min=0, doc="height above ground to evaluate at"),
+        Param("half_window_s", "float", 5.0, unit="s", min=0, min_exclusive=True, doc="fit window half-width"),
+        Param("orders", "list", [2, 3, 4], doc="polynomial orders to fit (2..4)"),
+    ),
+    version="1",
+)
+
+PARACHUTE_CD_MONTE_CARLO = Stage(
+    name="parachute_cd_monte_carlo",
+    func=_run_parachute_cd,
+    inputs=(Input("altimeter_fit", optional=True, doc="fit_altimeter output (deceleration_source = altimeter_fit)"),),
+    outputs=("parachute_cd_summary", "parachute_cd_samples", "parachute_cd_sensitivity"),
+    params=(
+        Param("inputs", "table", doc="input distributions, e.g. A_par_m2 = {mean = 127.6, distribution = "
+              "'gaussian', sigma = 5, sigma_kind = '3sigma', width_unit = 'percent'} (docs/parachute_mc.md)"),
+        Param("seed", "int", 19970704, min=0, doc="run seed (each sample has its own stream derived from it)"),
+        Param("n_samples", "int", 1000, min=2, doc="number of Monte Carlo samples"),
+        Param("executor", "str", "local", choices=("local", "dask"), doc="in-process chunks or dask.distributed"),
+        Param("chunk_size", "int", 262144, min=1, doc="samples per chunk (does not change the results)"),
+        Param("scheduler_address", "str", None, doc="dask scheduler address; default a LocalCluster"),
+        Param("n_workers", "int", 2, min=1, doc="workers of the default dask LocalCluster"),
+        Param("h_eval_m", "float", 1000.0, unit="m", min=0, doc="evaluation height above ground"),
+        Param("molar_mass_kg_kmol", "float", pc.M_MARS_WITHERS_KG_KMOL, unit="kg/kmol", min=0, min_exclusive=True,
+              doc="mean molecular mass for the hydrostatic density (R = 8314.34 / M)"),
+        Param("deceleration_source", "str", "altimeter_fit", choices=("altimeter_fit", "given"),
+              doc="take d2h/dt2 from the altimeter_fit input or from deceleration_m_s2"),
+        Param("deceleration_m_s2", "float", None, unit="m/s^2", doc="d2h/dt2 when deceleration_source = given"),
+        Param("fit_order", "int", 2, min=2, max=4, doc="altimeter_fit order to take the deceleration from"),
+        Param("max_stored_samples", "int", 1_000_000, min=0, doc="samples kept in parachute_cd_samples"),
+    ),
+    version="1",
+)
+
+
+@hookimpl
+def edlpipe_register_stages():
+    return [FIT_ALTIMETER, PARACHUTE_CD_MONTE_CARLO]
