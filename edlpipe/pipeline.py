@@ -198,6 +198,9 @@ def resolve_pipeline(
         raw_stages = {}
 
     nodes: list[StageNode] = []
+    # Datasets of stages that failed to resolve (already reported): a reader of one of them gets no second,
+    # misleading "no stage produces dataset" line.
+    broken_outputs: set[str] = set()
     for node_id, entry in raw_stages.items():
         where = f"{label}: [stages.{node_id}]"
         if not isinstance(entry, dict):
@@ -207,11 +210,14 @@ def resolve_pipeline(
         if not isinstance(uses, str) or uses not in stages:
             hint = _suggest(str(uses), stages)
             problems.append(f"{where} uses: unknown stage {uses!r}{hint}")
+            broken_outputs.update(_declared_outputs(entry, None))
             continue
         stage = stages[uses]
         node = _resolve_node(node_id, entry, stage, constants, pfile.path.parent, models, where, problems)
         if node is not None:
             nodes.append(node)
+        else:
+            broken_outputs.update(_declared_outputs(entry, stage))
 
     producers: dict[str, tuple[str, str]] = {}
     for node in nodes:
@@ -227,6 +233,8 @@ def resolve_pipeline(
     for node in nodes:
         for slot, ds in node.inputs.items():
             if ds not in producers:
+                if ds in broken_outputs:
+                    continue
                 problems.append(
                     f"{label}: [stages.{node.id}] inputs.{slot}: no stage produces dataset {ds!r}"
                     f"{_suggest(ds, producers)}"
@@ -241,6 +249,17 @@ def resolve_pipeline(
         path=pfile.path, name=name, description=description, constants=dict(constants), nodes=ordered,
         producers=producers,
     )
+
+
+def _declared_outputs(entry: dict, stage: Stage | None) -> set[str]:
+    """Dataset names a (possibly invalid) stage table declares: its ``outputs`` values, and the default names of
+    the stage's other output slots."""
+    raw = entry.get("outputs", {})
+    raw = raw if isinstance(raw, dict) else {}
+    names = {v for v in raw.values() if isinstance(v, str)}
+    if stage is not None:
+        names.update(slot for slot in stage.outputs if slot not in raw)
+    return names
 
 
 def _resolve_node(node_id, entry, stage: Stage, constants, base: Path, models: ModelRegistry, where, problems):
