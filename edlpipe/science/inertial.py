@@ -53,7 +53,7 @@ def rotate_by_quaternion(q, vec):
 
 def _spline(t, y):
     """Cubic spline through the finite samples of ``y``; values outside the valid range are 0."""
-    ok = np.isfinite(y)
+    ok = np.isfinite(y) if y.ndim == 1 else np.all(np.isfinite(y), axis=-1)
     if ok.sum() < 2:
         return None
     tt, yy = t[ok], y[ok]
@@ -61,7 +61,7 @@ def _spline(t, y):
 
     def f(x):
         out = spl(x)
-        return np.where(np.isfinite(out), out, 0.0)
+        return np.where(np.isfinite(out), out, 0.0)  # outside the valid samples: no aerodynamic acceleration
 
     f.t_min, f.t_max = tt[0], tt[-1]
     return f
