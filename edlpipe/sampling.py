@@ -27,8 +27,10 @@ requested tail quantiles are kept and merged with ``np.partition`` (a multiset, 
 bounded by the chunk size plus the tail buffers (``q * n`` values) and the samples kept on request.
 
 Variance shares are first-order, from the linear (standardised-regression) model fitted to the same moments:
-``S_i = b_i^2 Var(X_i) / Var(Y)`` with ``b = Cov(X)^-1 Cov(X, Y)`` (Saltelli et al. 2008, Sec. 1.2.5); with
-independent inputs and a near-linear model (the fit's R^2 is reported) this equals the first-order Sobol index.
+``S_i = R^2 b_i^2 Var(X_i) / sum_j b_j^2 Var(X_j)`` with ``b = Cov(X)^-1 Cov(X, Y)`` (Saltelli et al. 2008,
+Sec. 1.2.5); for independent inputs this is ``b_i^2 Var(X_i) / Var(Y)`` (the squared standardised regression
+coefficient), which for a near-linear model (R^2 is reported) equals the first-order Sobol index. The shares sum
+to R^2; ``1 - R^2`` is the variance the linear model does not explain.
 
 Executors: ``local`` (in-process vectorised chunks) and ``dask`` (``dask.distributed``: a ``LocalCluster`` by default,
 or a scheduler address). dask is imported only when that executor is used (optional extra ``edlpipe[dask]``).
@@ -322,8 +324,12 @@ class MonteCarloResult:
         if not inputs or vy <= 0:
             return {nm: 0.0 for nm in inputs}, float("nan")
         b = np.linalg.solve(cxx, cxy)
-        shares = b ** 2 * np.diag(cxx) / vy
-        return dict(zip(inputs, shares.tolist())), float(b @ cxy / vy)
+        r2 = float(b @ cxy / vy)
+        # R^2 split in proportion to b_i^2 Var(X_i): equal to b_i^2 Var(X_i) / Var(Y) for uncorrelated inputs,
+        # and immune to the spurious finite-sample correlations that can push raw SRC^2 sums above 1.
+        part = b ** 2 * np.diag(cxx)
+        shares = r2 * part / part.sum()
+        return dict(zip(inputs, shares.tolist())), r2
 
 
 def run_monte_carlo(

@@ -1,0 +1,128 @@
+"""Stage adapters fit_altimeter and parachute_cd_monte_carlo (edlpipe.stages.parachute) via call_stage, and the
+pathfinder_radar_altimeter reader."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from edlpipe import make_plugin_manager
+from edlpipe.sampling import parse_distributions, run_monte_carlo
+from edlpipe.science import parachute as pc
+from edlpipe.stages.parachute import FIT_ALTIMETER, PARACHUTE_CD_MONTE_CARLO
+from edlpipe.testing import FakeContext, call_stage
+from edlpipe_pathfinder.altimeter import RadarAltimeterReader
+
+REPO = Path(__file__).resolve().parents[3]
+ALT_8HZ = REPO / "data" / "pathfinder" / "radar_altimeter_8hz.csv"
+ALT_1HZ = REPO / "data" / "pathfinder" / "radar_altimeter_1hz.csv"
+INPUTS = {
+    "m_kg": {"mean": 520.9, "distribution": "fixed"},
+    "g_m_s2": {"mean": 3.7245, "distribution": "fixed"},
+    "A_bs_m2": {"mean": 5.39, "distribution": "fixed"},
+    "A_lan_m2": {"mean": 1.76, "distribution": "fixed"},
+    "A_par_m2": {"mean": 127.6, "distribution": "gaussian", "sigma": 5.0, "sigma_kind": "3sigma",
+                 "width_unit": "percent"},
+    "vol_m3": {"mean": 135.0, "distribution": "uniform", "half_width": 20.0, "width_unit": "percent"},
+    "C_D_bs": {"mean": 1.33, "distribution": "uniform", "half_width": 5.0, "width_unit": "percent"},
+    "C_D_lan": {"mean": 1.072, "distribution": "uniform", "half_width": 5.0, "width_unit": "percent"},
+    "T_k": {"mean": 221.0, "distribution": "uniform", "half_width": 9.0, "width_unit": "absolute"},
+    "p_surface_pa": {"mean": 676.0, "distribution": "uniform", "half_width": 15.0, "width_unit": "absolute"},
+    "v_m_s": {"mean": 65.5, "distribution": "gaussian", "sigma": 1.8, "sigma_kind": "3sigma",
+              "width_unit": "absolute"},
+}
+
+
+def _altimeter(path=ALT_8HZ) -> pd.DataFrame:
+    df = RadarAltimeterReader().read(path)
+    return df.rename(columns={"t_file_s": "t_s"})  # read_telemetry with entry_epoch_offset_s = 0
+
+
+def test_reader_columns_and_meta():
+    for path, rate in ((ALT_8HZ, 8.0), (ALT_1HZ, 1.0)):
+        df = RadarAltimeterReader().read(path)
+        assert list(df.columns) == ["t_file_s", "h_agl_m", "hdot_m_s", "flag", "source"]
+        assert df["flag"].dtype == np.int64
+        assert df.attrs["meta"]["reconstructed"] is True
+        assert df.attrs["meta"]["sample_rate_hz"] == pytest.approx(rate)
+        assert df["t_file_s"].iloc[0] == 277.0 and df["t_file_s"].iloc[-1] == 298.0
+        resid = df["h_agl_m"] - np.polyval([0.11994, -134.42, 29553.0], df["t_file_s"])
+        assert resid.std() == pytest.approx(0.3, rel=0.35)  # Table 5 noise
+
+
+def test_reader_rejects_other_files(tmp_path):
+    p = tmp_path / "x.csv"
+    p.write_text("t_s,a_z_m_s2\n0,1\n")
+    with pytest.raises(ValueError, match="no column 'h_agl_m'"):
+        RadarAltimeterReader().read(p)
+
+
+def test_registered_through_hooks():
+    pm = make_plugin_manager()
+    stages = {s.name for group in pm.hook.edlpipe_register_stages() for s in group}
+    readers = {m.name for group in pm.hook.edlpipe_register_readers() for m in group}
+    assert {"fit_altimeter", "parachute_cd_monte_carlo"} <= stages
+    assert "pathfinder_radar_altimeter" in readers
+
+
+def test_fit_altimeter_outputs():
+    df = _altimeter()
+    before = df.copy()
+    out = call_stage(FIT_ALTIMETER, {"altimeter": df})["altimeter_fit"]
+    pd.testing.assert_frame_equal(df, before)  # inputs not mutated
+    assert list(out["fit_order"]) == [2, 3, 4]
+    for col in ("t_eval_s", "h_agl_m", "h_agl_sigma_m", "v_m_s", "v_sigma_m_s", "decel_m_s2", "decel_sigma_m_s2",
+                "residual_rms_m", "n_points"):
+        assert col in out.columns
+    assert np.allclose(out["h_agl_m"], 1000.0, atol=3 * out["h_agl_sigma_m"].max())
+    assert np.all(out["n_points"].isin([80, 81]))  # +-5 s at 8 Hz
+    assert np.all(np.abs(out["decel_m_s2"] - 0.23988) < 3 * out["decel_sigma_m_s2"])
+    assert np.isnan(out.loc[0, "coef_k_m_s3"]) and not np.isnan(out.loc[2, "coef_k_m_s4"])
+    with pytest.raises(ValueError, match="orders must be"):
+        call_stage(FIT_ALTIMETER, {"altimeter": df}, {"orders": [1, 2]})
+
+
+def test_parachute_stage_outputs_and_consistency():
+    fit = call_stage(FIT_ALTIMETER, {"altimeter": _altimeter()})["altimeter_fit"]
+    ctx = FakeContext()
+    out = call_stage(PARACHUTE_CD_MONTE_CARLO, {"altimeter_fit": fit},
+                     {"inputs": INPUTS, "n_samples": 3000, "seed": 5, "fit_order": 3}, ctx=ctx)
+    summ, samp, sens = out["parachute_cd_summary"], out["parachute_cd_samples"], out["parachute_cd_sensitivity"]
+    assert list(summ["case"]) == ["quasi_steady", "with_deceleration"]
+    for col in ("cd_mean", "cd_3sigma", "cd_p0_135", "cd_p99_865", "n_samples", "seed"):
+        assert col in summ.columns
+    assert summ["decel_m_s2"].iloc[1] == fit.loc[fit["fit_order"] == 3, "decel_m_s2"].iloc[0]
+    assert len(samp) == 3000 and samp["index"].tolist() == list(range(3000))
+    for col in ("A_par_m2", "T_k", "p_surface_pa", "v_m_s", "vol_m3", "cd_quasi_steady", "cd_with_deceleration"):
+        assert col in samp.columns
+    for case, col in (("quasi_steady", "cd_quasi_steady"), ("with_deceleration", "cd_with_deceleration")):
+        row = summ.set_index("case").loc[case]
+        assert row["cd_mean"] == pytest.approx(samp[col].mean(), rel=1e-12)
+        assert row["cd_3sigma"] == pytest.approx(3 * samp[col].std(ddof=1), rel=1e-9)
+        assert row["cd_p99_865"] == np.quantile(samp[col], 0.99865)
+    assert set(sens.columns) == {"input", "case", "variance_share"}
+    qs = sens[sens["case"] == "quasi_steady"].set_index("input")["variance_share"]
+    assert qs["m_kg"] == 0.0 and 0.97 < qs.sum() <= 1.0 + 1e-9
+    assert ctx.progress_calls
+
+
+def test_parachute_stage_given_deceleration_matches_science():
+    out = call_stage(PARACHUTE_CD_MONTE_CARLO, {},
+                     {"inputs": INPUTS, "n_samples": 2000, "deceleration_source": "given",
+                      "deceleration_m_s2": 0.24})["parachute_cd_summary"].set_index("case")
+    ref = run_monte_carlo(lambda x: pc.cd_estimates(x, 1000.0, 0.24, pc.M_MARS_WITHERS_KG_KMOL),
+                          parse_distributions(INPUTS), 2000, 19970704, ["cd_with_deceleration"])
+    assert out.loc["with_deceleration", "cd_mean"] == ref.mean["cd_with_deceleration"]
+    assert out.loc["with_deceleration", "seed"] == 19970704
+
+
+def test_parachute_stage_errors():
+    with pytest.raises(ValueError, match="needs the altimeter_fit input"):
+        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"inputs": INPUTS})
+    with pytest.raises(ValueError, match="needs deceleration_m_s2"):
+        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"inputs": INPUTS, "deceleration_source": "given"})
+    bad = {k: v for k, v in INPUTS.items() if k != "T_k"}
+    with pytest.raises(ValueError, match=r"missing \['T_k'\]"):
+        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"inputs": bad, "deceleration_source": "given",
+                                                  "deceleration_m_s2": 0.0})
