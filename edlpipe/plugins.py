@@ -18,6 +18,7 @@ from typing import Iterable
 import pluggy
 
 from . import hookspecs
+from .errors import EdlpipeError
 
 __all__ = ["hookimpl", "BUILTIN_PLUGINS", "ENTRY_POINT_GROUP", "make_plugin_manager", "load_plugin_path"]
 
@@ -41,8 +42,12 @@ BUILTIN_PLUGINS = (
 """Modules of built-in stages and models, registered like any other plugin."""
 
 
-class PluginLoadError(Exception):
-    """A plugin path or entry point could not be loaded (message names the path or entry point)."""
+class PluginLoadError(EdlpipeError):
+    """A plugin path or entry point could not be loaded (message names the path or entry point).
+
+    A user-facing error (one line, exit code 2), also where no Session wraps it (``edlpipe plugins``)."""
+
+    exit_code = 2
 
 
 def make_plugin_manager(

@@ -24,7 +24,7 @@ from . import __version__
 from .cache import CACHE_FORMAT, Cache, Entry, canonical_json, code_hash, sha256_file
 from .errors import DataError, EdlpipeError, StageFailed, ValidationError
 from .models import ModelRegistry, ModelSpec
-from .pipeline import ModelRef, Pipeline, StageNode, read_pipeline_file, resolve_pipeline
+from .pipeline import ModelRef, Pipeline, StageNode, _label, read_pipeline_file, resolve_pipeline
 from .plugins import PluginLoadError, make_plugin_manager
 from .stage import Params, Stage
 
@@ -281,7 +281,7 @@ class Session:
 
     def _compute(self, node: StageNode, key: str, entries, memory, reporter: Reporter) -> Entry:
         inputs = {slot: self._load_input(ds, entries, memory) for slot, ds in node.inputs.items()}
-        where = f"{_display_path(self.pipeline.path, Path.cwd())}: [stages.{node.id}]"
+        where = f"{_label(self.pipeline.path)}: [stages.{node.id}]"
         try:
             params = Params(self._build_params(node))
         except EdlpipeError:

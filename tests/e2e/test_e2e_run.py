@@ -208,7 +208,8 @@ def test_stage_error_is_one_line_nonzero_and_leaves_no_entry(demo, edl, helpers)
     res = edl.invoke("run", demo, expect=1)
     errors = [line for line in res.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1
-    assert "[stages.boom] failed: ValueError: the gyro is upside down" in errors[0]
+    # Named like validation messages: the pipeline path as given (absolute outside the working directory).
+    assert errors[0] == f"error: {demo}: [stages.boom] failed: ValueError: the gyro is upside down"
     assert "Traceback" not in res.stderr
     entries = {p.name for p in (cache / "entries").glob("*/*")}
     assert len(entries) == 4  # the four demo stages, nothing of boom
