@@ -37,6 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from .quaternion import rotate as quat_rotate
+
 __all__ = ["AeroHistory", "InertialTrajectory", "integrate_inertial", "head_on_acceleration", "rotate_by_quaternion"]
 
 _MODES = ("head_on", "drag_only", "ratios", "gyro")
@@ -44,11 +46,7 @@ _MODES = ("head_on", "drag_only", "ratios", "gyro")
 
 def rotate_by_quaternion(q, vec):
     """Rotate ``vec`` (..., 3) by unit quaternions ``q`` (..., 4) (Hamilton, scalar first): ``q v q*``."""
-    q = np.asarray(q, dtype=float)
-    vec = np.asarray(vec, dtype=float)
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, vec)
-    return vec + w * t + np.cross(u, t)
+    return quat_rotate(q, vec)
 
 
 def _spline(t, y):
