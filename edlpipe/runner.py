@@ -75,7 +75,7 @@ def collect_registry(pm) -> tuple[dict[str, Stage], dict[str, str], ModelRegistr
     origins: dict[str, str] = {}
     problems = []
     for impl in pm.hook.edlpipe_register_stages.get_hookimpls():
-        for st in impl.function() or []:
+        for st in _registered(impl, "edlpipe_register_stages", problems):
             if st.name in stages:
                 problems.append(
                     f"stage {st.name!r} registered twice ({origins[st.name]} and {_origin(impl.plugin)})"
@@ -93,7 +93,7 @@ def collect_registry(pm) -> tuple[dict[str, Stage], dict[str, str], ModelRegistr
         "edlpipe_register_entry_states",
     ):
         for impl in getattr(pm.hook, hook_name).get_hookimpls():
-            for spec in impl.function() or []:
+            for spec in _registered(impl, hook_name, problems):
                 try:
                     models.add(spec, _origin(impl.plugin))
                 except ValueError as exc:
@@ -101,6 +101,16 @@ def collect_registry(pm) -> tuple[dict[str, Stage], dict[str, str], ModelRegistr
     if problems:
         raise ValidationError(problems)
     return stages, origins, models
+
+
+def _registered(impl, hook_name: str, problems: list[str]) -> list:
+    """The declarations one plugin returns from a registration hook; a plugin that raises is reported in one
+    line naming it (like a plugin that fails to import), not with a traceback."""
+    try:
+        return list(impl.function() or [])
+    except Exception as exc:
+        problems.append(f"plugin {_origin(impl.plugin)}: {hook_name} failed: {type(exc).__name__}: {exc}")
+        return []
 
 
 class _Context:
