@@ -149,7 +149,7 @@ def parse_distributions(table: Mapping[str, Mapping[str, Any]]) -> list[Distribu
     problems, out = [], []
     for name, spec in table.items():
         if not isinstance(spec, Mapping):
-            problems.append(f"inputs.{name}: must be a table {{mean = ..., distribution = ...}}")
+            problems.append(f"distributions.{name}: must be a table {{mean = ..., distribution = ...}}")
             continue
         kind = spec.get("distribution", "fixed")
         allowed = {"mean", "distribution", "unit", "doc"}
@@ -157,15 +157,15 @@ def parse_distributions(table: Mapping[str, Mapping[str, Any]]) -> list[Distribu
                     "uniform": {"half_width", "width_unit"}}.get(kind, set())
         extra = sorted(set(spec) - allowed)
         if extra:
-            problems.append(f"inputs.{name}: unknown key(s) {extra} for distribution {kind!r}")
+            problems.append(f"distributions.{name}: unknown key(s) {extra} for distribution {kind!r}")
         need = {"fixed": ["mean"], "gaussian": ["mean", "sigma", "sigma_kind", "width_unit"],
                 "uniform": ["mean", "half_width", "width_unit"]}.get(kind)
         if need is None:
-            problems.append(f"inputs.{name}: distribution must be one of {_KINDS}; got {kind!r}")
+            problems.append(f"distributions.{name}: distribution must be one of {_KINDS}; got {kind!r}")
             continue
         missing = [k for k in need if k not in spec]
         if missing:
-            problems.append(f"inputs.{name}: missing {', '.join(missing)} for distribution {kind!r}")
+            problems.append(f"distributions.{name}: missing {', '.join(missing)} for distribution {kind!r}")
             continue
         try:
             out.append(Distribution(
@@ -173,7 +173,7 @@ def parse_distributions(table: Mapping[str, Mapping[str, Any]]) -> list[Distribu
                 width=float(spec.get("sigma", spec.get("half_width", 0.0))),
                 width_unit=spec.get("width_unit", "absolute"), sigma_kind=spec.get("sigma_kind", "1sigma")))
         except (TypeError, ValueError) as exc:
-            problems.append(f"inputs.{name}: {exc}")
+            problems.append(f"distributions.{name}: {exc}")
     if problems:
         raise ValueError("\n".join(problems))
     return out

@@ -7,9 +7,9 @@ order: ``fit_order``, ``t_eval_s``, ``h_target_m``, ``h_agl_m``, ``h_agl_sigma_m
 ``half_window_s``, and ``coef_k_m_s{k}`` (coefficient of (t - t_eval)^k, k = 0..4, NaN above the order; unit
 m/s^k).
 
-``parachute_cd_monte_carlo`` (optional input ``altimeter_fit``): samples the ``inputs`` table (distributions as
-data, :func:`edlpipe.sampling.parse_distributions`) with per-sample streams from ``seed`` and evaluates Eq. 38 and
-Eq. 40 (:func:`edlpipe.science.parachute.cd_estimates`). Outputs
+``parachute_cd_monte_carlo`` (optional input ``altimeter_fit``): samples the ``distributions`` table (the Table 6
+inputs as data, :func:`edlpipe.sampling.parse_distributions`) with per-sample streams from ``seed`` and evaluates
+Eq. 38 and Eq. 40 (:func:`edlpipe.science.parachute.cd_estimates`). Outputs
 
 - ``parachute_cd_summary``: one row per ``case`` (``quasi_steady`` | ``with_deceleration``): ``cd_mean``,
   ``cd_std``, ``cd_3sigma`` (3 x sample std), ``cd_p0_135``, ``cd_p99_865`` (exact 0.135 / 99.865 % quantiles),
@@ -80,11 +80,11 @@ def _deceleration(inputs, params) -> tuple[float, str]:
 
 def _run_parachute_cd(inputs, params, ctx):
     """Monte Carlo of the parachute C_D, quasi-steady (Eq. 38) and with the deceleration term (Eq. 40)."""
-    dists = parse_distributions(params.inputs)
+    dists = parse_distributions(params.distributions)
     missing = sorted(set(pc.INPUT_NAMES) - {d.name for d in dists})
     extra = sorted({d.name for d in dists} - set(pc.INPUT_NAMES))
     if missing or extra:
-        raise ValueError(f"inputs: missing {missing}, unknown {extra}; expected {list(pc.INPUT_NAMES)}")
+        raise ValueError(f"distributions: missing {missing}, unknown {extra}; expected {list(pc.INPUT_NAMES)}")
     decel, decel_src = _deceleration(inputs, params)
     model = functools.partial(pc.cd_estimates, h_eval_m=params.h_eval_m, decel_m_s2=decel,
                               molar_mass_kg_kmol=params.molar_mass_kg_kmol)
@@ -145,7 +145,8 @@ PARACHUTE_CD_MONTE_CARLO = Stage(
     inputs=(Input("altimeter_fit", optional=True, doc="fit_altimeter output (deceleration_source = altimeter_fit)"),),
     outputs=("parachute_cd_summary", "parachute_cd_samples", "parachute_cd_sensitivity"),
     params=(
-        Param("inputs", "table", doc="input distributions, e.g. A_par_m2 = {mean = 127.6, distribution = "
+        Param("distributions", "table", doc="input distributions (named 'distributions' because 'inputs' is the "
+              "pipeline's wiring key), e.g. A_par_m2 = {mean = 127.6, distribution = "
               "'gaussian', sigma = 5, sigma_kind = '3sigma', width_unit = 'percent'} (docs/parachute_mc.md)"),
         Param("seed", "int", 19970704, min=0, doc="run seed (each sample has its own stream derived from it)"),
         Param("n_samples", "int", 1000, min=2, doc="number of Monte Carlo samples"),

@@ -44,13 +44,13 @@ def _doc_toml() -> dict:
     return tomllib.loads(block)["stages"]["parachute_cd"]
 
 
-INPUTS = _doc_toml()["inputs"]
+INPUTS = _doc_toml()["distributions"]
 
 
 @pytest.fixture(scope="module", params=[1000, 1_000_000], ids=["n1000_default_seed", "n1e6"])
 def summary(request):
     out = call_stage(PARACHUTE_CD_MONTE_CARLO, {},
-                     {"inputs": INPUTS, "n_samples": request.param, "deceleration_source": "given",
+                     {"distributions": INPUTS, "n_samples": request.param, "deceleration_source": "given",
                       "deceleration_m_s2": DECEL_SEC_VIB_M_S2, "max_stored_samples": 0})
     return out["parachute_cd_summary"].set_index("case")
 

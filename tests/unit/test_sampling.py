@@ -63,8 +63,8 @@ def test_parse_reports_every_problem():
         S.parse_distributions(bad)
     lines = str(exc.value).splitlines()
     assert len(lines) == 3
-    assert "inputs.a: missing sigma_kind, width_unit" in lines[0]
-    assert "inputs.b" in lines[1] and "inputs.c: unknown key(s) ['sd']" in lines[2]
+    assert "distributions.a: missing sigma_kind, width_unit" in lines[0]
+    assert "distributions.b" in lines[1] and "distributions.c: unknown key(s) ['sd']" in lines[2]
 
 
 def test_draws_follow_their_distributions():

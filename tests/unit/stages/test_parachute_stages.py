@@ -87,7 +87,7 @@ def test_parachute_stage_outputs_and_consistency():
     fit = call_stage(FIT_ALTIMETER, {"altimeter": _altimeter()})["altimeter_fit"]
     ctx = FakeContext()
     out = call_stage(PARACHUTE_CD_MONTE_CARLO, {"altimeter_fit": fit},
-                     {"inputs": INPUTS, "n_samples": 3000, "seed": 5, "fit_order": 3}, ctx=ctx)
+                     {"distributions": INPUTS, "n_samples": 3000, "seed": 5, "fit_order": 3}, ctx=ctx)
     summ, samp, sens = out["parachute_cd_summary"], out["parachute_cd_samples"], out["parachute_cd_sensitivity"]
     assert list(summ["case"]) == ["quasi_steady", "with_deceleration"]
     for col in ("cd_mean", "cd_3sigma", "cd_p0_135", "cd_p99_865", "n_samples", "seed"):
@@ -109,7 +109,7 @@ def test_parachute_stage_outputs_and_consistency():
 
 def test_parachute_stage_given_deceleration_matches_science():
     out = call_stage(PARACHUTE_CD_MONTE_CARLO, {},
-                     {"inputs": INPUTS, "n_samples": 2000, "deceleration_source": "given",
+                     {"distributions": INPUTS, "n_samples": 2000, "deceleration_source": "given",
                       "deceleration_m_s2": 0.24})["parachute_cd_summary"].set_index("case")
     ref = run_monte_carlo(lambda x: pc.cd_estimates(x, 1000.0, 0.24, pc.M_MARS_WITHERS_KG_KMOL),
                           parse_distributions(INPUTS), 2000, 19970704, ["cd_with_deceleration"])
@@ -119,10 +119,10 @@ def test_parachute_stage_given_deceleration_matches_science():
 
 def test_parachute_stage_errors():
     with pytest.raises(ValueError, match="needs the altimeter_fit input"):
-        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"inputs": INPUTS})
+        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"distributions": INPUTS})
     with pytest.raises(ValueError, match="needs deceleration_m_s2"):
-        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"inputs": INPUTS, "deceleration_source": "given"})
+        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"distributions": INPUTS, "deceleration_source": "given"})
     bad = {k: v for k, v in INPUTS.items() if k != "T_k"}
     with pytest.raises(ValueError, match=r"missing \['T_k'\]"):
-        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"inputs": bad, "deceleration_source": "given",
+        call_stage(PARACHUTE_CD_MONTE_CARLO, {}, {"distributions": bad, "deceleration_source": "given",
                                                   "deceleration_m_s2": 0.0})
