@@ -1,1 +1,289 @@
-"""Built-in kalman stages and models (being written)."""
+"""The ``ekf`` stage: sequential (iterated) extended Kalman filter and optional RTS smoother over EDL measurements.
+
+Christian, Verges & Braun sections III.B-D and IV.E: the 6-state 3-DOF trajectory (r, theta, phi, V_r, gamma,
+psi; gamma positive down inside, :mod:`edlpipe.science.dynamics3dof`) is estimated from the nominal trajectory's
+entry state and covariance (Table 1) by processing measurements in time order. The state is propagated with the
+nominal flight model (:class:`edlpipe.science.flight_model.FlightModel`, the same segments/atmosphere/aero as the
+``nominal_trajectory`` stage); the state transition matrix comes from forward finite differences (section III.B
+step rule) or the variational equations (``stm``); updates use the Joseph form (Eq. 21), optionally iterated
+(``iterations > 1``, NewSTEP-like, Karlgaard & Tynis 2019). Measurement models are plugins (kind ``measurement``,
+one per instrument; e.g. ``pathfinder_accel_axial``, Eq. 15, and ``pathfinder_radar_altimeter``, Eq. 17), each
+naming its input slot and active window (Pathfinder: accelerometer 0-277 s, altimeter 277-298 s, section V.F).
+
+Process noise ``q_diag`` (order r, theta, phi, V_r, gamma, psi; SI and radians): with ``q_mode =
+"spectral_density"`` the diagonal of the white-noise spectral density Q_c in (unit)^2/s (m^2/s, rad^2/s, rad^2/s,
+m^2/s^3, rad^2/s, rad^2/s), integrated over each step; with ``"per_step"`` the diagonal of Q_k in (unit)^2 added at
+every epoch (its effect then depends on the measurement rate).
+
+Initial covariance: ``p0_sigma_*`` default to Christian Table 1. With ``p0_frame = "inertial"`` (the table's frame:
+inertial speed, flight-path angle and azimuth) they are mapped to the relative state by the Jacobian of Eq. 7-9 at
+the initial state; with ``"relative"`` they are taken as sigmas of (r, lon, lat, V_r, gamma, heading) directly.
+
+Outputs: ``trajectory`` (the columns of ``trajectory_nominal`` plus 1-sigma columns, filtered or smoothed
+estimate at every epoch = measurement times and nominal output times) and ``innovations`` (``t_s``,
+``measurement``, ``component``, ``z``, ``h``, ``innovation``, ``innovation_sigma``, ``nis``; NIS is per update,
+repeated on each component row).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from edlpipe import Input, Param, Stage, hookimpl
+from edlpipe.science import dynamics3dof as d3
+from edlpipe.science import kalman as kf
+
+__all__ = ["FilterEnvironment", "relative_covariance_from_sigmas", "state_from_trajectory", "reconstruct",
+           "trajectory_frame", "flight_model_from_params"]
+
+_ATOL = (1e-4, 1e-12, 1e-12, 1e-7, 1e-11, 1e-11)  # m, rad, rad, m/s, rad, rad
+
+
+@dataclass(frozen=True)
+class FilterEnvironment:
+    """What measurement models may need from the flight model (handed to ``model.bind(env)``).
+
+    Attributes
+    ----------
+    specific_drag : callable
+        ``specific_drag(t_s, X) -> A_A`` (m/s^2): sensed axial aerodynamic acceleration of the flight model.
+    dlnrho_dh : callable
+        ``dlnrho_dh(alt_m) -> d(ln rho)/dh`` (1/m) of the nominal atmosphere.
+    density : callable
+        ``density(alt_m) -> rho`` (kg/m^3).
+    r_ref_m : float
+        Altitude origin of the atmosphere (m).
+    omega_rad_s : float
+        Planet rotation rate (rad/s).
+    """
+
+    specific_drag: Callable
+    dlnrho_dh: Callable
+    density: Callable
+    r_ref_m: float
+    omega_rad_s: float
+
+
+def _environment(fm) -> FilterEnvironment:
+    atm = fm.atmosphere
+    if hasattr(atm, "log_density"):
+        # ln rho is piecewise linear in the tabulated atmosphere: a +-0.5 m central difference is its local slope.
+        dln = lambda alt: float(atm.log_density(alt + 0.5) - atm.log_density(alt - 0.5))
+    else:
+        dln = lambda alt: float(np.log(atm.density(alt + 0.5) / atm.density(alt - 0.5)))
+    return FilterEnvironment(fm.axial_acceleration, dln, atm.density, fm.r_ref_m, fm.omega_rad_s)
+
+
+def state_from_trajectory(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_s (N,), X (N, 6))`` from a trajectory dataset (contract columns; fpa negative down -> gamma positive
+    down, degrees -> radians)."""
+    need = ["t_s", "r_m", "lon_deg", "lat_deg", "v_rel_m_s", "fpa_rel_deg", "heading_rel_deg"]
+    missing = [c for c in need if c not in df.columns]
+    if missing:
+        raise ValueError(f"nominal trajectory lacks column(s) {missing}; has {list(df.columns)}")
+    X = np.column_stack([df["r_m"], np.radians(df["lon_deg"]), np.radians(df["lat_deg"]), df["v_rel_m_s"],
+                         -np.radians(df["fpa_rel_deg"]), np.radians(df["heading_rel_deg"])]).astype(float)
+    return df["t_s"].to_numpy(dtype=float), X
+
+
+def relative_covariance_from_sigmas(X: np.ndarray, sigmas: np.ndarray, omega_rad_s: float,
+                                    frame: str = "inertial") -> np.ndarray:
+    """Initial covariance of the relative 3-DOF state from uncorrelated 1-sigma values (Christian Table 1).
+
+    Parameters
+    ----------
+    X : array (6,)
+        Relative state (r, theta, phi, V_r, gamma, psi).
+    sigmas : array (6,)
+        1-sigma of (r m, lat rad, lon rad, speed m/s, flight-path angle rad, azimuth rad); in ``frame``.
+    omega_rad_s : float
+        Rotation rate for Christian Eq. 7-9.
+    frame : {"inertial", "relative"}
+        Frame of the speed / flight-path angle / azimuth sigmas.
+
+    Returns
+    -------
+    P0 : array (6, 6)
+    """
+    sig = np.asarray(sigmas, float)
+    D = np.diag(sig[[0, 2, 1, 3, 4, 5]] ** 2)  # to state order (r, lon, lat, V, gamma, heading)
+    if frame == "relative":
+        return D
+    r, th, ph, V, g, psi = X
+    Vi, gi, psii = d3.relative_to_inertial(r, ph, V, g, psi, omega_rad_s)
+    p0 = np.array([r, th, ph, Vi, gi, psii])
+
+    def to_rel(p):
+        Vr, gr, pr = d3.inertial_to_relative(p[0], p[2], p[3], p[4], p[5], omega_rad_s)
+        return np.array([p[0], p[1], p[2], Vr, gr, pr])
+
+    J = np.empty((6, 6))
+    steps = np.maximum(1e-3 * np.sqrt(np.diag(D)), 1e-9)
+    for j in range(6):
+        e = np.zeros(6); e[j] = steps[j]
+        d = to_rel(p0 + e) - to_rel(p0 - e)
+        d[5] = np.angle(np.exp(1j * d[5]))
+        J[:, j] = d / (2 * steps[j])
+    return J @ D @ J.T  # heading sigma = azimuth sigma (Eq. 10: d psi / d Az = -1)
+
+
+def _observations(models, inputs) -> list:
+    obs = []
+    for m in models:
+        df = inputs.get(m.input)
+        label = getattr(m, "label", type(m).__name__)
+        if df is None:
+            raise ValueError(f"measurement model {label!r} reads input {m.input!r}, which is not wired to the stage")
+        t = m.times(df)
+        z = np.atleast_2d(m.values(df).reshape(len(t), -1))
+        for ti, zi in zip(t, z):
+            obs.append(kf.Observation(float(ti), zi, m.h, m.H, m.R(float(ti)), label, tuple(m.names)))
+    return obs
+
+
+def reconstruct(fm, t_nom: np.ndarray, X_nom: np.ndarray, models, inputs, *, X0=None, P0=None, stm="finite_difference",
+                iterations=1, smoother=False, q_diag=(0.0,) * 6, q_mode="spectral_density", rtol=1e-10,
+                progress=None):
+    """Run the EKF (and smoother) with flight model ``fm`` over the measurements of ``models`` read from ``inputs``.
+
+    Returns the :class:`edlpipe.science.kalman.FilterResult`; epochs are the measurement times and ``t_nom``
+    (from ``t_nom[0]`` on).
+    """
+    env = _environment(fm)
+    bound = [m.bind(env) if hasattr(m, "bind") else m for m in models]
+    obs = _observations(bound, inputs)
+    seg = lambda tm: int(fm.segment_index(tm))
+    transition = kf.make_transition(fm.rhs, fm.jacobian, stm=stm, breakpoints=fm.breakpoints(), segment_of=seg,
+                                    rtol=rtol, atol=_ATOL)
+    q = None
+    if np.any(np.asarray(q_diag) > 0):
+        q = lambda ta, tb, X, Phi: kf.process_noise(q_diag, tb - ta, Phi, q_mode)
+    X0 = X_nom[0] if X0 is None else X0
+    return kf.run_filter(float(t_nom[0]), X0, P0, obs, transition, q=q, extra_times=t_nom, iterations=iterations,
+                         smoother=smoother, progress=progress)
+
+
+def trajectory_frame(fm, t: np.ndarray, X: np.ndarray, P: np.ndarray, angle0_rad: float) -> pd.DataFrame:
+    """Dataset ``trajectory`` (docs/CONTRACTS.md): the nominal's columns (same builder) plus 1-sigma columns."""
+    from edlpipe.stages.nominal import trajectory_frame as nominal_frame
+
+    df = nominal_frame(t, X, fm.omega_rad_s, fm.r_ref_m, angle0_rad, fm.axial_acceleration(t, X.T))
+    sig = np.sqrt(np.clip(np.einsum("kii->ki", P), 0.0, None))
+    df["r_sigma_m"] = sig[:, 0]
+    df["alt_sigma_m"] = sig[:, 0]
+    df["lat_sigma_deg"] = np.degrees(sig[:, 2])
+    df["lon_sigma_deg"] = np.degrees(sig[:, 1])
+    df["v_rel_sigma_m_s"] = sig[:, 3]
+    df["fpa_sigma_deg"] = np.degrees(sig[:, 4])
+    df["heading_sigma_deg"] = np.degrees(sig[:, 5])
+    return df
+
+
+_INNOV_COLS = ["t_s", "measurement", "component", "z", "h", "innovation", "innovation_sigma", "nis"]
+
+
+_FM_PARAM_NAMES = ("entry_state", "gravity", "aero", "segments", "cd0", "parachute_area_m2", "inflation_start_s",
+                   "full_inflation_s", "inflation_exponent", "alpha_deg", "omega_rad_s", "landing_radius_m")
+"""Parameters of the ``nominal_trajectory`` stage that define the flight model; the ``ekf`` stage declares the
+same ones (same names, so a pipeline's ``[constants]`` keeps both stages on one model)."""
+
+
+def flight_model_from_params(inputs, params):
+    """The nominal flight model, built exactly as ``nominal_trajectory`` builds it (same parameters)."""
+    from edlpipe.science.flight_model import FlightModel, Parachute, TabulatedAtmosphere
+    from edlpipe.stages.nominal import _segments
+
+    at = inputs["atmosphere"]
+    sound = at["sound_speed_m_s"].to_numpy(float) if "sound_speed_m_s" in at.columns else None
+    atmos = TabulatedAtmosphere(at["alt_m"].to_numpy(float), at["rho_kg_m3"].to_numpy(float), sound)
+    chute = Parachute(params.cd0, params.parachute_area_m2, params.inflation_start_s, params.full_inflation_s,
+                      params.inflation_exponent)
+    alpha = np.radians(params.alpha_deg)
+    att = inputs.get("attitude")
+    if att is not None and "alpha_total_rad" in att.columns:
+        ta, aa = att["t_s"].to_numpy(float), att["alpha_total_rad"].to_numpy(float)
+        alpha = lambda t: np.interp(t, ta, aa)  # noqa: E731 - total angle of attack history
+    return FlightModel(_segments(params.segments, params.aero), atmos, params.gravity, params.omega_rad_s,
+                       params.landing_radius_m, parachute=chute, alpha_rad=alpha)
+
+
+def _run(inputs, params, ctx):
+    """Sequential (iterated) EKF with optional RTS smoother: trajectory with 1-sigma columns, innovations."""
+    nominal = inputs["nominal"]
+    fm = flight_model_from_params(inputs, params)
+    t_nom, X_nom = state_from_trajectory(nominal)
+    es = params.entry_state
+    t0 = float(getattr(es, "t_s", t_nom[0]))
+    X0 = np.asarray(es.relative_state(fm.omega_rad_s), float)
+    keep = t_nom >= t0
+    t_nom, X_nom = t_nom[keep], X_nom[keep]
+    if t_nom.size == 0 or t_nom[0] > t0:
+        t_nom, X_nom = np.concatenate([[t0], t_nom]), np.vstack([X0, X_nom])
+    sig = np.array([params.p0_sigma_r_m, np.radians(params.p0_sigma_lat_deg), np.radians(params.p0_sigma_lon_deg),
+                    params.p0_sigma_speed_m_s, np.radians(params.p0_sigma_fpa_deg),
+                    np.radians(params.p0_sigma_azimuth_deg)])
+    P0 = relative_covariance_from_sigmas(X0, sig, fm.omega_rad_s, params.p0_frame)
+    if len(params.q_diag) != 6:
+        raise ValueError(f"q_diag must have 6 values (r, theta, phi, V_r, gamma, psi); got {len(params.q_diag)}")
+    res = reconstruct(fm, t_nom, X_nom, list(params.measurements or []), inputs, X0=X0, P0=P0, stm=params.stm,
+                      iterations=params.iterations, smoother=params.smoother, q_diag=params.q_diag,
+                      q_mode=params.q_mode, rtol=params.rtol, progress=lambda d, n: ctx.progress(d, n, "ekf"))
+    if res.t[-1] > t_nom[-1]:
+        ctx.warn(f"measurements up to {res.t[-1]:g} s extend beyond the nominal trajectory end {t_nom[-1]:g} s")
+    X, P = (res.X_smooth, res.P_smooth) if params.smoother else (res.X_post, res.P_post)
+    traj = trajectory_frame(fm, res.t, X, P, float(getattr(es, "angle0_rad", 0.0)))
+    traj.attrs["meta"] = {"estimate": "smoothed" if params.smoother else "filtered", "stm": params.stm,
+                          "iterations": int(params.iterations), "n_innovations": len(res.innovations)}
+    innov = pd.DataFrame(res.innovations, columns=_INNOV_COLS)
+    innov.attrs["units"] = {"z": "SI (per component)", "h": "SI (per component)", "innovation": "SI (per component)",
+                            "innovation_sigma": "SI (per component)", "nis": "1"}
+    return {"trajectory": traj, "innovations": innov}
+
+
+def _params():
+    return (
+        Param("measurements", "models:measurement", [], doc="measurement models (one table per instrument)"),
+        Param("stm", "str", "finite_difference", choices=("finite_difference", "variational"),
+              doc="state transition matrix: forward differences (Christian III.B) or variational equations"),
+        Param("iterations", "int", 1, min=1, doc="linearisations per update (1 = EKF; > 1 iterated EKF)"),
+        Param("smoother", "bool", False, doc="add a Rauch-Tung-Striebel backward pass"),
+        Param("q_diag", "list[float]", [0.0] * 6, min=0,
+              doc="process noise diagonal (r, theta, phi, V_r, gamma, psi), SI/rad; see q_mode"),
+        Param("q_mode", "str", "spectral_density", choices=("spectral_density", "per_step"),
+              doc="q_diag as spectral density ((unit)^2/s) or per-epoch variance ((unit)^2)"),
+        Param("p0_sigma_r_m", "float", 1700.0, unit="m", min=0, doc="initial 1-sigma radius (Table 1: 1.7 km)"),
+        Param("p0_sigma_lat_deg", "float", 0.04, unit="deg", min=0, doc="initial 1-sigma latitude (Table 1)"),
+        Param("p0_sigma_lon_deg", "float", 0.01, unit="deg", min=0, doc="initial 1-sigma longitude (Table 1)"),
+        Param("p0_sigma_speed_m_s", "float", 0.7, unit="m/s", min=0, doc="initial 1-sigma speed (Table 1)"),
+        Param("p0_sigma_fpa_deg", "float", 0.02, unit="deg", min=0, doc="initial 1-sigma flight-path angle (Table 1)"),
+        Param("p0_sigma_azimuth_deg", "float", 0.02, unit="deg", min=0, doc="initial 1-sigma azimuth (Table 1)"),
+        Param("p0_frame", "str", "inertial", choices=("inertial", "relative"),
+              doc="frame of the speed/fpa/azimuth sigmas (Table 1: inertial)"),
+        Param("rtol", "float", 1e-10, min=0, min_exclusive=True, doc="integrator relative tolerance"),
+    )
+
+
+def _flight_model_params():
+    from edlpipe.stages.nominal import NOMINAL_TRAJECTORY
+
+    return tuple(p for p in NOMINAL_TRAJECTORY.params if p.name in _FM_PARAM_NAMES)
+
+
+@hookimpl
+def edlpipe_register_stages():
+    return [Stage(
+        name="ekf", func=_run,
+        inputs=(Input("nominal", doc="trajectory_nominal (output epochs)"),
+                Input("atmosphere", doc="atmosphere_nominal (the flight model's density and sound speed)"),
+                Input("attitude", optional=True, doc="alpha_total_rad history for the aero model"),
+                Input("accel", optional=True, doc="accelerometer dataset (t_s, a_z_m_s2, flag)"),
+                Input("altimeter", optional=True, doc="radar altimeter dataset (t_s, h_agl_m, hdot_m_s, flag)")),
+        outputs=("trajectory", "innovations"),
+        params=_params() + _flight_model_params(), version="1",
+        code_modules=("edlpipe.science.kalman", "edlpipe.science.stm", "edlpipe.science.flight_model",
+                      "edlpipe.stages.nominal"),
+    )]

@@ -116,6 +116,7 @@ class PathfinderAccelAxial(ColumnMeasurement):
     """ASI/MET axial accelerometer as A_A (see module docstring); needs ``bind(env)`` before ``h``/``H``/``R``."""
 
     names = ("axial_accel",)
+    label = "pathfinder_accel_axial"
 
     def __init__(self, input="accel", column="a_z_m_s2", sign=1.0, sigma_ug=SIGMA_ACCEL_UG,
                  sigma_after_g=SIGMA_ACCEL_CHUTE_G, t_noise_switch_s=T_CHUTE_DEPLOY_S, g_m_s2=G_ASIMET_LAB_M_S2,
@@ -158,6 +159,8 @@ class PathfinderAccelAxial(ColumnMeasurement):
 
 class PathfinderRadarAltimeter(ColumnMeasurement):
     """Radar altimeter height above the landing-site sphere and height rate (see module docstring)."""
+
+    label = "pathfinder_radar_altimeter"
 
     def __init__(self, input="altimeter", h_column="h_agl_m", rate_column="hdot_m_s", sigma_h_m=SIGMA_ALT_M,
                  sigma_hdot_m_s=SIGMA_ALT_RATE_M_S, r_ground_m=R_LANDING_SITE_PATHFINDER_M,
