@@ -1,0 +1,84 @@
+"""Cache keys, atomic entries, verification and Parquet metadata (edlpipe.cache)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from edlpipe.cache import Cache, canonical_json, code_hash, read_parquet, write_parquet
+
+KEY = "ab" + "0" * 62
+
+
+def _df():
+    df = pd.DataFrame({"t_s": [0.0, 1.0], "v": [1.0, 2.0]})
+    df.attrs["units"] = {"v": "V"}
+    df.attrs["meta"] = {"source": "unit test"}
+    return df
+
+
+def test_canonical_json_is_order_independent_and_refuses_paths():
+    assert canonical_json({"b": 1, "a": [1.0, (2, 3)]}) == canonical_json({"a": [1.0, [2, 3]], "b": 1})
+    assert canonical_json({"x": 0.1}) != canonical_json({"x": 0.3 - 0.2})  # floats are exact (repr)
+    with pytest.raises(TypeError, match="absolute paths"):
+        canonical_json({"p": Path("/tmp/x")})
+
+
+def test_parquet_round_trip_keeps_units_meta_provenance(tmp_path):
+    write_parquet(_df(), tmp_path / "x.parquet", {"stage": "s"})
+    back = read_parquet(tmp_path / "x.parquet")
+    pd.testing.assert_frame_equal(back, _df())
+    assert back.attrs == {"units": {"t_s": "s", "v": "V"}, "meta": {"source": "unit test"},
+                          "provenance": {"stage": "s"}}
+
+
+def test_write_lookup_and_verify(tmp_path):
+    cache = Cache(tmp_path / "c")
+    assert cache.lookup(KEY) is None
+    with cache.lock(KEY):
+        entry = cache.write(KEY, {"out": _df()}, {"plot.png": b"\x89PNG"}, {"stage": "s"})
+    assert entry.path == cache.entry_dir(KEY) and entry.key == KEY
+    manifest = json.loads((entry.path / "manifest.json").read_text())
+    assert manifest["complete"] is True and set(manifest["files"]) == {"out.parquet", "artifacts/plot.png"}
+    found = cache.lookup(KEY)
+    pd.testing.assert_frame_equal(found.load("out"), _df())
+    assert [p.name for p in found.artifact_paths()] == ["plot.png"]
+    assert not any((tmp_path / "c" / "tmp").iterdir())
+    (entry.path / "artifacts" / "plot.png").write_bytes(b"\x89PNX")
+    assert cache.lookup(KEY, quarantine=False) is None and entry.path.exists()
+    assert cache.lookup(KEY) is None and not entry.path.exists()
+    assert len(cache.warnings) == 2 and "artifacts/plot.png checksum mismatch" in cache.warnings[0]
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    cache = Cache(tmp_path / "c")
+    with pytest.raises(Exception):
+        cache.write(KEY, {"out": pd.DataFrame({"x": [object()]})}, {}, {})
+    assert cache.lookup(KEY) is None and not any((tmp_path / "c" / "tmp").iterdir())
+
+
+def test_state_and_remove(tmp_path):
+    cache = Cache(tmp_path / "c")
+    cache.update_state("p", "a", {"key": "1"})
+    cache.update_state("p", "b", {"key": "2"})
+    assert cache.read_state("p") == {"a": {"key": "1"}, "b": {"key": "2"}}
+    assert cache.read_state("other") == {}
+    cache.write(KEY, {"out": _df()}, {}, {})
+    assert [k for k, _ in cache.entries()] == [KEY]
+    cache.remove(KEY)
+    assert cache.entries() == []
+
+
+def test_code_hash_changes_with_module_source(tmp_path, monkeypatch):
+    mod = tmp_path / "codehash_probe.py"
+    mod.write_text("def f():\n    return 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import codehash_probe
+
+    h1 = code_hash([codehash_probe.f])
+    assert h1 == code_hash([codehash_probe.f])
+    mod.write_text("def f():\n    return 1  # edited\n")
+    assert code_hash([codehash_probe.f]) != h1
