@@ -91,3 +91,34 @@ def test_pds_state_velocity_is_eq15_with_rotation(registry):
     assert (Vi, gi, psii) == pytest.approx((Vi2, gi2, psii2), rel=1e-12)
     eng = registry.build("entry_state", "pathfinder_engineering")
     assert eng.inertial_angles()[0] == pytest.approx(7264.2, abs=1e-9)
+
+
+# Withers Sect. 4.3: the engineering state integrated backwards under gravity only "appears identical to Fig. 2
+# of Magalhaes et al." which shows, at 210 km altitude, latitude 23.8-24.0 N and east longitude 342.5-343.0 E;
+# it does not pass through the PDS position (23.0 N, 343.67 E). Its velocity there is the PDS one within the PDS
+# 1-sigma (Withers Sect. 4.2: 7444.7 +- 0.7 m/s, 16.85 +- 0.02 deg, 255.41 +- 0.02 deg).
+MAGALHAES_FIG2_LAT_DEG = (23.8, 24.0)
+MAGALHAES_FIG2_LON_DEG = (342.5, 343.0)
+PDS_VELOCITY_1SIGMA = {"speed_m_s": (7444.7, 0.7), "fpa_down_rad": (16.85, 0.02), "azimuth_rad": (255.41, 0.02)}
+
+
+def test_engineering_state_back_integrated_to_pds_epoch_matches_withers_sect43(registry):
+    from scipy.integrate import solve_ivp
+
+    from edlpipe.science.gravity import J2Gravity
+
+    st = registry.build("entry_state", "pathfinder_engineering").state()
+    g = J2Gravity()
+    sol = solve_ivp(lambda _, y: np.concatenate([y[3:], g.acceleration(y[:3])]), (0.0, -38.202),
+                    np.concatenate([st["r_eci_m"], st["v_eci_m_s"]]), method="DOP853", rtol=1e-13, atol=1e-9)
+    back = inertial_to_published(-38.202, sol.y[:3, -1], sol.y[3:, -1], "relative", OMEGA_MARS_RAD_S)
+    assert MAGALHAES_FIG2_LAT_DEG[0] <= math.degrees(back["lat_rad"]) <= MAGALHAES_FIG2_LAT_DEG[1]
+    assert MAGALHAES_FIG2_LON_DEG[0] <= math.degrees(back["lon_rad"]) <= MAGALHAES_FIG2_LON_DEG[1]
+    assert back["r_m"] / 1e3 == pytest.approx(3597.2, abs=1.7)
+    for key, (value, sigma) in PDS_VELOCITY_1SIGMA.items():
+        got = back[key] if key == "speed_m_s" else math.degrees(back[key])
+        assert got == pytest.approx(value, abs=sigma)
+    # the reviewer's paradox (engineering speed < PDS speed at lower altitude) is a frame mix-up: in inertial
+    # terms the PDS state is slower (7227.9 m/s) than the engineering one (7264.2 m/s)
+    pds_inertial_speed = registry.build("entry_state", "pathfinder_pds").inertial_angles()[0]
+    assert pds_inertial_speed < 7264.2
