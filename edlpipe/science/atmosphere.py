@@ -363,7 +363,8 @@ class ProfileResult:
 def reconstruct_profile(a_m_s2, v_rel_m_s, alt_m, g_m_s2, mass_kg, ref_area_m2,
                         coefficient: Callable | None = None, C_constant: float | None = None,
                         M_kg_kmol=M_MARS_LOWER_KG_KMOL, gamma=GAMMA_MARS, boundary="top", top_span_m=10e3,
-                        p_surface_pa=None, h_surface_m=0.0, C_initial=2.0, max_iter=30, rtol=1e-9):
+                        p_surface_pa=None, h_surface_m=0.0, C_initial=2.0, max_iter=30, rtol=1e-9,
+                        rho_fixed_kg_m3=None):
     """Density, pressure, temperature and Mach number, iterating the force coefficient to consistency.
 
     Parameters
@@ -375,8 +376,8 @@ def reconstruct_profile(a_m_s2, v_rel_m_s, alt_m, g_m_s2, mass_kg, ref_area_m2,
     mass_kg, ref_area_m2 : array_like or float
         Mass (kg) and reference area (m^2).
     coefficient : callable, optional
-        ``coefficient(mach) -> C`` (e.g. C_A of the aero model at the sample's angle of attack). Ignored when
-        ``C_constant`` is given.
+        ``coefficient(mach, rho_kg_m3) -> C`` (e.g. C_A of the aero model at the sample's angle of attack; the
+        density allows a Knudsen-number bridge). Ignored when ``C_constant`` is given.
     C_constant : float, optional
         Constant coefficient, e.g. 2 for Withers' free-molecular C_D = 2 option (Withers section 6.3).
     M_kg_kmol : array_like or float
@@ -393,6 +394,9 @@ def reconstruct_profile(a_m_s2, v_rel_m_s, alt_m, g_m_s2, mass_kg, ref_area_m2,
         Iteration limit.
     rtol : float
         Convergence: max relative change of C between iterations.
+    rho_fixed_kg_m3 : array_like, optional
+        Where finite, the sample's density is taken from here instead of Eq. 28 (e.g. the nominal exponential
+        segment below the usable deceleration profile); such samples enter the hydrostatic integral only.
 
     Returns
     -------
@@ -415,10 +419,17 @@ def reconstruct_profile(a_m_s2, v_rel_m_s, alt_m, g_m_s2, mass_kg, ref_area_m2,
     if C_constant is None and coefficient is None:
         raise ValueError("give either coefficient(mach) or C_constant")
     C = np.full(h.shape, float(C_constant if C_constant is not None else C_initial))
+    fixed = np.zeros(h.shape, bool) if rho_fixed_kg_m3 is None else np.isfinite(rho_fixed_kg_m3)
+    rho_fixed = np.where(fixed, rho_fixed_kg_m3 if rho_fixed_kg_m3 is not None else 0.0, 0.0)
+
+    def density(C):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(fixed, rho_fixed, density_from_deceleration(a, v, C, mass_kg, ref_area_m2))
+
     converged = False
     n = 0
     for n in range(1, max_iter + 1):
-        rho = density_from_deceleration(a, v, C, mass_kg, ref_area_m2)
+        rho = density(C)
         if boundary == "top":
             h_ref, p_ref = top_boundary_pressure(h, rho, g_m_s2, top_span_m)
         else:
@@ -429,16 +440,14 @@ def reconstruct_profile(a_m_s2, v_rel_m_s, alt_m, g_m_s2, mass_kg, ref_area_m2,
         if C_constant is not None:
             converged = True
             break
-        C_new = np.asarray(coefficient(mach), float)
-        change = np.nanmax(np.abs(C_new - C) / np.abs(C_new))
+        C_new = np.asarray(coefficient(mach, rho), float)
+        change = np.nanmax(np.where(fixed, 0.0, np.abs(C_new - C) / np.abs(C_new)))
         C = C_new
         if change < rtol:
             converged = True
-            rho = density_from_deceleration(a, v, C, mass_kg, ref_area_m2)
-            p = hydrostatic_pressure(h, rho, g_m_s2, h_ref, p_ref) if boundary == "surface" else p
             break
     if C_constant is None:  # final consistent pass with the last coefficient
-        rho = density_from_deceleration(a, v, C, mass_kg, ref_area_m2)
+        rho = density(C)
         if boundary == "top":
             h_ref, p_ref = top_boundary_pressure(h, rho, g_m_s2, top_span_m)
         p = hydrostatic_pressure(h, rho, g_m_s2, h_ref, p_ref)

@@ -1,1 +1,308 @@
-"""Built-in nominal stages and models (being written)."""
+"""Nominal atmosphere and nominal trajectory stages (Christian, Verges & Braun sections IV.C-D, V.B, V.D-E).
+
+``nominal_atmosphere``
+    Density from the filtered axial deceleration along the dead-reckoning trajectory (Eq. 28, with C_A from the
+    aero model at the reconstructed Mach number and angle of attack, iterated to consistency, Withers 5.2), down
+    to where the deceleration profile stops being usable (parachute events; Pathfinder 171 s / 7.65 km), then an
+    exponential segment (Eq. 29) anchored to a measured surface density or fitted to the bottom of the profile.
+    Output ``atmosphere`` (pipelines map it to ``atmosphere_nominal``): ``alt_m``, ``rho_kg_m3``, ``source``
+    (0 = deceleration, 1 = exponential), plus ``t_s`` (NaN in the exponential segment), ``p_pa``, ``T_k``,
+    ``sound_speed_m_s``; ``attrs["meta"]``: ``rho0_kg_m3``, ``scale_height_m``, ``h_join_m``, ``mode``.
+
+``nominal_trajectory``
+    Christian Eq. 1-6 integrated from the entry state through the nominal atmosphere with the flight segments of
+    Table 3 and the parachute inflation curve Eq. 32 (:mod:`edlpipe.science.flight_model`), to 297 s.
+    Output ``trajectory`` (pipelines map it to ``trajectory_nominal``) with the trajectory columns of
+    docs/CONTRACTS.md and ``a_drag_m_s2`` = the modelled sensed axial acceleration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from edlpipe import Input, Param, Stage, hookimpl
+from edlpipe.science import atmosphere as atm
+from edlpipe.science.dynamics3dof import heading_to_azimuth, state_to_cartesian
+from edlpipe.science.flight_model import FlightModel, FlightSegment, Parachute, TabulatedAtmosphere
+from edlpipe.science.planet import OMEGA_MARS_RAD_S, R_LANDING_SITE_PATHFINDER_M
+
+__all__ = ["PATHFINDER_SEGMENTS", "FLIGHT_MODEL_PARAMS", "flight_model_from_params", "trajectory_frame",
+           "profile_inputs", "aero_coefficient"]
+
+PATHFINDER_SEGMENTS = [  # Christian Table 3 (reference area: PDS 5.526 m^2, Withers 6.2)
+    {"start_s": 0.0, "end_s": 172.2, "mass_kg": 585.3, "ref_area_m2": 5.526, "aero": "capsule"},
+    {"start_s": 172.2, "end_s": 192.1, "mass_kg": 585.3, "ref_area_m2": 5.526, "aero": "capsule+parachute"},
+    {"start_s": 192.1, "end_s": 297.0, "mass_kg": 520.9, "ref_area_m2": 5.526, "aero": "capsule+parachute"},
+]
+_AERO_KINDS = ("capsule", "capsule+parachute", "parachute")
+
+
+# ---------------------------------------------------------------------------------------------- shared adapters
+def profile_inputs(accel: pd.DataFrame, trajectory: pd.DataFrame, column: str, attitude=None, alpha_deg=0.0):
+    """Deceleration samples with the trajectory interpolated onto their times.
+
+    Returns a dict of arrays: ``t_s``, ``a_m_s2`` (positive deceleration from ``column``), ``alt_m``, ``r_m``,
+    ``lat_rad``, ``v_rel_m_s``, ``alpha_rad`` and, when the trajectory has them, ``alt_sigma_m`` and
+    ``v_rel_sigma_m_s``; only samples inside the trajectory's time span.
+    """
+    for name, df, cols in (("accel", accel, ("t_s", column)), ("trajectory", trajectory, ("t_s", "alt_m", "r_m",
+                                                                                         "lat_deg", "v_rel_m_s"))):
+        missing = [c for c in cols if c not in df.columns]
+        if missing:
+            raise ValueError(f"input {name} lacks column(s) {missing}")
+    t = accel["t_s"].to_numpy(float)
+    a = np.abs(accel[column].to_numpy(float))  # deceleration magnitude (sign convention of the reader)
+    tt = trajectory["t_s"].to_numpy(float)
+    keep = (t >= tt.min()) & (t <= tt.max()) & np.isfinite(a)
+    t, a = t[keep], a[keep]
+    out = {"t_s": t, "a_m_s2": a}
+    for col, key in (("alt_m", "alt_m"), ("r_m", "r_m"), ("v_rel_m_s", "v_rel_m_s"), ("alt_sigma_m", "alt_sigma_m"),
+                     ("v_rel_sigma_m_s", "v_rel_sigma_m_s")):
+        if col in trajectory.columns:
+            out[key] = np.interp(t, tt, trajectory[col].to_numpy(float))
+    out["lat_rad"] = np.radians(np.interp(t, tt, trajectory["lat_deg"].to_numpy(float)))
+    if attitude is not None and "alpha_total_rad" in attitude.columns:
+        out["alpha_rad"] = np.interp(t, attitude["t_s"].to_numpy(float), attitude["alpha_total_rad"].to_numpy(float))
+    else:
+        out["alpha_rad"] = np.full_like(t, np.radians(alpha_deg))
+    return out
+
+
+def aero_coefficient(aero, alpha_rad, rarefied: bool):
+    """``coefficient(mach, rho)`` for :func:`edlpipe.science.atmosphere.reconstruct_profile`: the aero model's C_A
+    at the samples' angle of attack, with its Knudsen bridge when the model offers ``knudsen(rho)``."""
+    def coefficient(mach, rho):
+        kn = aero.knudsen(np.clip(rho, 1e-20, None)) if rarefied and hasattr(aero, "knudsen") else None
+        return np.asarray(aero.coefficients(alpha_rad, mach, kn)[0], float)
+    return coefficient
+
+
+def trajectory_frame(t_s, X, omega_rad_s: float, r_ref_m: float, angle0_rad: float = 0.0, a_drag_m_s2=None):
+    """Trajectory dataset (docs/CONTRACTS.md) from 3-DOF states ``X`` (N, 6) at ``t_s`` (s from entry)."""
+    X = np.asarray(X, float)
+    t = np.asarray(t_s, float)
+    r, theta, phi, v, gam, psi = X.T
+    r_i, v_i = state_to_cartesian(X.T, omega_rad_s, t_s=t, angle0_rad=angle0_rad)
+    df = pd.DataFrame({
+        "t_s": t, "r_m": r, "alt_m": r - r_ref_m, "lat_deg": np.degrees(phi),
+        "lon_deg": np.mod(np.degrees(theta), 360.0), "v_rel_m_s": v,
+        "fpa_rel_deg": -np.degrees(gam),  # datasets: negative down; science: gamma positive down
+        "heading_rel_deg": np.mod(np.degrees(psi), 360.0),
+        "azimuth_rel_deg": np.degrees(heading_to_azimuth(psi)),
+        "x_eci_m": r_i[:, 0], "y_eci_m": r_i[:, 1], "z_eci_m": r_i[:, 2],
+        "vx_eci_m_s": v_i[:, 0], "vy_eci_m_s": v_i[:, 1], "vz_eci_m_s": v_i[:, 2],
+        "v_inertial_m_s": np.linalg.norm(v_i, axis=1),
+    })
+    if a_drag_m_s2 is not None:
+        df["a_drag_m_s2"] = np.asarray(a_drag_m_s2, float)
+    return df
+
+
+def _gravity_at(gravity, r_m, lat_rad):
+    return np.asarray(gravity.radial(r_m, lat_rad), float)
+
+
+# ---------------------------------------------------------------------------------------------- nominal atmosphere
+def _run_nominal_atmosphere(inputs, params, ctx):
+    """Nominal density profile: Eq. 28 from the deceleration pulse, exponential segment Eq. 29 below the cut."""
+    s = profile_inputs(inputs["accel"], inputs["trajectory"], params.accel_column, inputs.get("attitude"),
+                       params.alpha_deg)
+    usable = (s["t_s"] >= 0.0) & (s["a_m_s2"] >= params.min_accel_m_s2) & (s["t_s"] <= params.t_cut_s)
+    if params.alt_cut_m is not None:
+        usable &= s["alt_m"] >= params.alt_cut_m
+    if usable.sum() < 10:
+        raise ValueError("nominal_atmosphere: fewer than 10 usable deceleration samples above the cut")
+    # the top of the usable profile: the first sample above the threshold onward (no isolated noise excursions)
+    first = int(np.flatnonzero(usable)[0])
+    usable[:first] = False
+    t = s["t_s"][usable]
+    gap = np.flatnonzero(np.diff(t) > params.max_gap_s)
+    if gap.size:
+        ctx.warn(f"nominal_atmosphere: deceleration samples have gaps up to {np.diff(t).max():.1f} s")
+    h = s["alt_m"][usable]
+    v = s["v_rel_m_s"][usable]
+    a = s["a_m_s2"][usable]
+    g = _gravity_at(params.gravity, s["r_m"][usable], s["lat_rad"][usable])
+    M = atm.molecular_mass(h, params.molecular_mass)
+    prof = atm.reconstruct_profile(
+        a, v, h, g, params.mass_kg, params.ref_area_m2,
+        coefficient=aero_coefficient(params.aero, s["alpha_rad"][usable], params.rarefied),
+        M_kg_kmol=M, gamma=params.gamma, boundary="top", top_span_m=params.top_span_m)
+    if not prof.converged:
+        ctx.warn(f"nominal_atmosphere: C_A/Mach iteration did not converge in {prof.n_iter} iterations")
+    h_join = float(h[-1]) if params.alt_cut_m is None else float(params.alt_cut_m)
+    h_join = max(h_join, float(h.min()))
+    if params.mode == "surface_anchor":
+        seg = atm.exponential_surface_anchor(h, prof.rho_kg_m3, h_join, params.surface_density_kg_m3,
+                                             params.surface_alt_m, params.join_window_m)
+    else:
+        seg = atm.exponential_fit_bottom(h, prof.rho_kg_m3, h_join, params.fit_span_m, params.join_window_m)
+    h_exp = np.arange(h_join - params.exp_step_m, params.alt_bottom_m - params.exp_step_m, -params.exp_step_m)
+    h_exp = h_exp[h_exp >= params.alt_bottom_m]
+    g_exp = _gravity_at(params.gravity, params.landing_radius_m + h_exp,
+                        np.full_like(h_exp, s["lat_rad"][usable][-1]))
+    M_exp = atm.molecular_mass(h_exp, params.molecular_mass)
+    T_exp = seg.temperature(h_exp, g_exp, M_exp)
+    rho_exp = seg.density(h_exp)
+    p_exp = rho_exp * atm.R_UNIVERSAL_J_KMOL_K * T_exp / M_exp
+    df = pd.DataFrame({
+        "t_s": np.concatenate([t, np.full(h_exp.size, np.nan)]),
+        "alt_m": np.concatenate([h, h_exp]),
+        "rho_kg_m3": np.concatenate([prof.rho_kg_m3, rho_exp]),
+        "source": np.concatenate([np.zeros(h.size, np.int64), np.ones(h_exp.size, np.int64)]),
+        "p_pa": np.concatenate([prof.p_pa, p_exp]),
+        "T_k": np.concatenate([prof.T_k, T_exp]),
+        "sound_speed_m_s": np.concatenate([atm.sound_speed(prof.T_k, M, params.gamma),
+                                           atm.sound_speed(T_exp, M_exp, params.gamma)]),
+    })
+    df.attrs["meta"] = {"rho0_kg_m3": seg.rho0_kg_m3, "scale_height_m": seg.scale_height_m, "h_join_m": h_join,
+                        "mode": params.mode, "n_iter": prof.n_iter, "t_top_s": float(t[0]),
+                        "h_top_m": float(h[0])}
+    df.attrs["units"] = {"source": "1", "sound_speed_m_s": "m/s"}
+    return {"atmosphere": df}
+
+
+_COMMON = (
+    Param("aero", "model:aero", doc="capsule aerodynamics: C_A(alpha, Mach) (Table 4)"),
+    Param("gravity", "model:gravity", doc="gravity for the hydrostatic integral"),
+    Param("mass_kg", "float", 585.3, unit="kg", min=0, min_exclusive=True, doc="entry mass (Christian V)"),
+    Param("ref_area_m2", "float", 5.526, unit="m^2", min=0, min_exclusive=True,
+          doc="aerodynamic reference area (PDS, Withers 6.2)"),
+    Param("accel_column", "str", "a_z_m_s2", doc="axial deceleration column of the accel input"),
+    Param("alpha_deg", "float", 0.0, unit="deg", doc="total angle of attack when no attitude input is wired"),
+    Param("min_accel_m_s2", "float", 0.005, unit="m/s^2", min=0,
+          doc="deceleration below which the top of the profile is noise (about 0.5 mg)"),
+    Param("molecular_mass", "str", "variable", choices=("variable", "constant"),
+          doc="43.49 kg/kmol decreasing above 100 km (Withers 6.2) or 43.2685 (Christian IV.F)"),
+    Param("gamma", "float", atm.GAMMA_MARS, min=1, min_exclusive=True, doc="ratio of specific heats (CO2)"),
+    Param("top_span_m", "float", 10e3, unit="m", min=0, min_exclusive=True,
+          doc="top layer of the scale-height fit for the boundary condition (Withers 6.2)"),
+    Param("rarefied", "bool", True, doc="pass the Knudsen number to the aero model (rarefied bridge)"),
+    Param("landing_radius_m", "float", R_LANDING_SITE_PATHFINDER_M, unit="m", min=0, min_exclusive=True,
+          doc="radius of zero altitude"),
+)
+
+NOMINAL_ATMOSPHERE = Stage(
+    name="nominal_atmosphere",
+    func=_run_nominal_atmosphere,
+    inputs=(Input("accel", doc="despiked, low-pass filtered acceleration"),
+            Input("trajectory", doc="dead-reckoning trajectory (altitude, relative speed)"),
+            Input("attitude", optional=True, doc="alpha_total_rad; else alpha_deg")),
+    outputs=("atmosphere",),
+    params=_COMMON + (
+        Param("mode", "str", "surface_anchor", choices=("surface_anchor", "fit_bottom"),
+              doc="exponential segment: through the surface density, or H fitted to the profile's bottom"),
+        Param("surface_density_kg_m3", "float", 0.0176, unit="kg/m^3", min=0, min_exclusive=True,
+              doc="measured surface density (Pathfinder 0.0176, Christian V.D)"),
+        Param("surface_alt_m", "float", 0.0, unit="m", doc="altitude of the surface density measurement"),
+        Param("t_cut_s", "float", 171.0, unit="s", doc="end of the usable deceleration profile (Christian V.E)"),
+        Param("alt_cut_m", "float", None, unit="m", doc="altitude cut, applied as well as t_cut_s"),
+        Param("fit_span_m", "float", 10e3, unit="m", min=0, min_exclusive=True,
+              doc="fit_bottom: thickness of the bottom layer used for H"),
+        Param("join_window_m", "float", 500.0, unit="m", min=0, min_exclusive=True,
+              doc="the join density is a log-linear fit over this layer above the join"),
+        Param("alt_bottom_m", "float", -3000.0, unit="m", doc="lowest altitude of the exponential segment"),
+        Param("exp_step_m", "float", 50.0, unit="m", min=0, min_exclusive=True, doc="spacing of its grid"),
+        Param("max_gap_s", "float", 2.0, unit="s", min=0, min_exclusive=True, doc="warn about larger gaps"),
+    ),
+    version="1",
+)
+
+
+# ---------------------------------------------------------------------------------------------- nominal trajectory
+def _segments(spec, aero, parachute_needed_ok=True):
+    segs = []
+    for i, row in enumerate(spec):
+        if not isinstance(row, dict):
+            raise ValueError(f"segments[{i}] must be a table; got {row!r}")
+        missing = [k for k in ("start_s", "end_s", "mass_kg", "ref_area_m2", "aero") if k not in row]
+        if missing:
+            raise ValueError(f"segments[{i}] lacks {missing}")
+        unknown = set(row) - {"start_s", "end_s", "mass_kg", "ref_area_m2", "aero"}
+        if unknown:
+            raise ValueError(f"segments[{i}]: unknown key(s) {sorted(unknown)}")
+        kind = row["aero"]
+        if kind not in _AERO_KINDS:
+            raise ValueError(f"segments[{i}].aero must be one of {_AERO_KINDS}; got {kind!r}")
+        segs.append(FlightSegment(float(row["start_s"]), float(row["end_s"]), float(row["mass_kg"]),
+                                  float(row["ref_area_m2"]), aero if kind != "parachute" else None,
+                                  parachute=kind != "capsule"))
+    return segs
+
+
+FLIGHT_MODEL_PARAMS = (
+    Param("gravity", "model:gravity", doc="radial gravity (Christian Eq. 27: spherical)"),
+    Param("aero", "model:aero", doc="capsule aerodynamics (Table 4)"),
+    Param("segments", "list", PATHFINDER_SEGMENTS,
+          doc="flight segments: tables with start_s, end_s, mass_kg, ref_area_m2, aero (Table 3)"),
+    Param("cd0", "float", 0.41, min=0, doc="parachute C_D0 (0.41 Desai et al., 0.50 Spencer et al.)"),
+    Param("parachute_area_m2", "float", 127.6, unit="m^2", min=0, doc="parachute nominal area (Table 6)"),
+    Param("inflation_start_s", "float", 172.2, unit="s", doc="t_SI, Eq. 32 (Table 2)"),
+    Param("full_inflation_s", "float", 172.7, unit="s", doc="t_FI, Eq. 32 (Table 2)"),
+    Param("inflation_exponent", "float", 2.0, min=0, min_exclusive=True, doc="n of Eq. 32"),
+    Param("alpha_deg", "float", 0.0, unit="deg", doc="total angle of attack without an attitude input"),
+    Param("omega_rad_s", "float", OMEGA_MARS_RAD_S, unit="rad/s", min=0, doc="Mars rotation rate"),
+    Param("landing_radius_m", "float", R_LANDING_SITE_PATHFINDER_M, unit="m", min=0, min_exclusive=True,
+          doc="radius of zero altitude (spherical planet)"),
+)
+"""Parameters that define the flight model; shared with stages that propagate it (``ekf``)."""
+
+
+def flight_model_from_params(inputs, params) -> FlightModel:
+    """The :class:`~edlpipe.science.flight_model.FlightModel` of :data:`FLIGHT_MODEL_PARAMS`, with the
+    atmosphere from ``inputs["atmosphere"]`` (``alt_m``, ``rho_kg_m3``, optional ``sound_speed_m_s``) and the
+    angle of attack from ``inputs["attitude"]`` (``alpha_total_rad``) when wired, else ``params.alpha_deg``."""
+    at = inputs["atmosphere"]
+    sound = at["sound_speed_m_s"].to_numpy(float) if "sound_speed_m_s" in at.columns else None
+    atmos = TabulatedAtmosphere(at["alt_m"].to_numpy(float), at["rho_kg_m3"].to_numpy(float), sound)
+    chute = Parachute(params.cd0, params.parachute_area_m2, params.inflation_start_s, params.full_inflation_s,
+                      params.inflation_exponent)
+    alpha = np.radians(params.alpha_deg)
+    att = inputs.get("attitude")
+    if att is not None and "alpha_total_rad" in att.columns:
+        ta, aa = att["t_s"].to_numpy(float), att["alpha_total_rad"].to_numpy(float)
+        alpha = lambda t: np.interp(t, ta, aa)  # noqa: E731 - a time history of the total angle of attack
+    return FlightModel(_segments(params.segments, params.aero), atmos, params.gravity, params.omega_rad_s,
+                       params.landing_radius_m, parachute=chute, alpha_rad=alpha)
+
+
+def _run_nominal_trajectory(inputs, params, ctx):
+    """Nominal trajectory: Christian Eq. 1-6 through the nominal atmosphere with flight segments (Table 3)."""
+    model = flight_model_from_params(inputs, params)
+    es = params.entry_state
+    X0 = np.asarray(es.relative_state(params.omega_rad_s), float)
+    t0 = float(getattr(es, "t_s", 0.0))
+    t_end = min(params.t_end_s, model.t_end_s)
+    n = int(np.floor((t_end - t0) * params.output_rate_hz + 1e-9)) + 1
+    t = t0 + np.arange(n) / params.output_rate_hz
+    t = np.unique(np.concatenate([t, [t_end]]))
+    res = model.propagate(X0, t0, t, rtol=params.rtol)
+    a_ax = model.axial_acceleration(res.t, res.X.T)
+    df = trajectory_frame(res.t, res.X, params.omega_rad_s, params.landing_radius_m,
+                          float(getattr(es, "angle0_rad", 0.0)), a_ax)
+    df.attrs["meta"] = {"t0_s": t0, "t_end_s": float(t_end), "cd0": params.cd0, "n_pieces": len(res.pieces),
+                        "integrator": f"DOP853 rtol {params.rtol:g}, piecewise between breakpoints"}
+    return {"trajectory": df}
+
+
+NOMINAL_TRAJECTORY = Stage(
+    name="nominal_trajectory",
+    func=_run_nominal_trajectory,
+    inputs=(Input("atmosphere", doc="nominal atmosphere (alt_m, rho_kg_m3[, sound_speed_m_s])"),
+            Input("attitude", optional=True, doc="alpha_total_rad history; else alpha_deg")),
+    outputs=("trajectory",),
+    params=(
+        Param("entry_state", "model:entry_state", doc="initial state (Table 1)"),
+        Param("t_end_s", "float", 297.0, unit="s", min=0, min_exclusive=True, doc="end of integration"),
+        Param("output_rate_hz", "float", 8.0, unit="Hz", min=0, min_exclusive=True, doc="output sample rate"),
+        # 1e-8 vs 1e-10 changes the Pathfinder altitude at 297 s by 2 mm and runs 7x faster
+        Param("rtol", "float", 1e-8, min=0, min_exclusive=True, doc="integrator relative tolerance (DOP853)"),
+    ) + FLIGHT_MODEL_PARAMS,
+    version="1",
+)
+
+
+@hookimpl
+def edlpipe_register_stages():
+    return [NOMINAL_ATMOSPHERE, NOMINAL_TRAJECTORY]
