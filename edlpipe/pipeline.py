@@ -308,10 +308,13 @@ def _resolve_node(node_id, entry, stage: Stage, constants, base: Path, models: M
             problems.append(f"{where} missing required parameter {p.name!r} ({p.expected()})")
             ok = False
             continue
+        elif p.default is not None and (p.model_kind or p.type == "path"):
+            value, src = p.default, "default"  # model names and files are resolved like given values
         else:
             params[p.name], sources[p.name] = p.default, "default"
             continue
-        field_where = f"{where}" if src == "pipeline" else f"{where} (from [constants])"
+        field_where = {"pipeline": where, "constants": f"{where} (from [constants])",
+                       "default": f"{where} (default)"}[src]
         try:
             value = p.check(value)
         except ParamError as exc:
