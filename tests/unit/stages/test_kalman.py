@@ -119,7 +119,9 @@ def test_smoother_and_iterated_options(case, filtered):
     out_s, _ = _run(case, smoother=True, iterations=2)
     ts, tf = out_s["trajectory"], out_f["trajectory"]
     assert ts.attrs["meta"]["estimate"] == "smoothed"
-    assert np.all(ts["alt_sigma_m"].to_numpy() <= tf["alt_sigma_m"].to_numpy() * (1 + 1e-6) + 1e-9)
+    # smoothed sigma <= filtered sigma; the reference filter here is the 1-iteration EKF, whose final covariance
+    # differs from the 2-iteration one (linearisation point) by ~2e-5 relative, hence the 1e-4 allowance
+    assert np.all(ts["alt_sigma_m"].to_numpy() <= tf["alt_sigma_m"].to_numpy() * (1 + 1e-4))
     assert ts["alt_sigma_m"].iloc[0] < 0.5 * tf["alt_sigma_m"].iloc[0]  # later data refine the entry state
 
 
