@@ -209,7 +209,7 @@ def edlpipe_register_measurement_models():
     accel = ModelSpec(kind="measurement", name="pathfinder_accel_axial", factory=_make_accel, version="1", params=(
         Param("input", "str", "accel", doc="ekf input slot holding the accelerometer dataset"),
         Param("column", "str", "a_z_m_s2", doc="axial acceleration column (m/s^2)"),
-        Param("sign", "float", 1.0, choices=(1.0, -1.0), doc="+1 if the column is positive for deceleration"),
+        Param("sign", "float", 1.0, unit="1", choices=(1.0, -1.0), doc="+1 if the column is positive for deceleration"),
         Param("sigma_ug", "float", SIGMA_ACCEL_UG, unit="micro-g", min=0, min_exclusive=True,
               doc="1-sigma noise before the switch (Table 5: 1,500 micro-g)"),
         Param("sigma_after_g", "float", SIGMA_ACCEL_CHUTE_G, unit="g", min=0, min_exclusive=True,
