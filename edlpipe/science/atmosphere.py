@@ -140,8 +140,9 @@ def temperature_from_state(p_pa, rho_kg_m3, M_kg_kmol):
 
 
 def sound_speed(T_k, M_kg_kmol, gamma=GAMMA_MARS):
-    """Ideal-gas speed of sound a = sqrt(gamma R T / M), m/s (Withers section 5.1)."""
-    return np.sqrt(gamma * R_UNIVERSAL_J_KMOL_K * np.asarray(T_k, float) / np.asarray(M_kg_kmol, float))
+    """Ideal-gas speed of sound a = sqrt(gamma R T / M), m/s (Withers section 5.1); NaN where T <= 0."""
+    with np.errstate(invalid="ignore"):
+        return np.sqrt(gamma * R_UNIVERSAL_J_KMOL_K * np.asarray(T_k, float) / np.asarray(M_kg_kmol, float))
 
 
 def fit_scale_height(alt_m, rho_kg_m3, alt_lo_m, alt_hi_m):
@@ -441,7 +442,8 @@ def reconstruct_profile(a_m_s2, v_rel_m_s, alt_m, g_m_s2, mass_kg, ref_area_m2,
             converged = True
             break
         C_new = np.asarray(coefficient(mach, rho), float)
-        change = np.nanmax(np.where(fixed, 0.0, np.abs(C_new - C) / np.abs(C_new)))
+        rel = np.where(fixed, 0.0, np.abs(C_new - C) / np.abs(C_new))
+        change = np.nanmax(rel) if np.isfinite(rel).any() else 0.0
         C = C_new
         if change < rtol:
             converged = True
