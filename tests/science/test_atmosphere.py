@@ -92,8 +92,8 @@ def test_iteration_recovers_mach_dependent_coefficient():
     h, v, _, rho_true = entry_pulse()
     a_snd = atm.sound_speed(T_ISO, M)
     mach_true = v / a_snd
-    coef = lambda mach: 1.5 + 0.01 * np.asarray(mach)  # noqa: E731
-    a = 0.5 * rho_true * v ** 2 * coef(mach_true) * AREA / MASS
+    coef = lambda mach, rho: 1.5 + 0.01 * np.asarray(mach)  # noqa: E731
+    a = 0.5 * rho_true * v ** 2 * coef(mach_true, rho_true) * AREA / MASS
     res = atm.reconstruct_profile(a, v, h, G, MASS, AREA, coefficient=coef, M_kg_kmol=M)
     assert res.converged and res.n_iter < 15
     np.testing.assert_allclose(res.rho_kg_m3, rho_true, rtol=1e-4)
