@@ -33,7 +33,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .dynamics3dof import GAMMA, PHI, R, V, eom
+from .dynamics3dof import PHI, R, V, eom
 from .dynamics3dof import jacobian as eom_jacobian
 
 __all__ = ["Parachute", "FlightSegment", "TabulatedAtmosphere", "PropagationResult", "FlightModel"]
