@@ -131,7 +131,7 @@ ATTITUDE = Stage(
               doc="below this |a| the ratio is noise: alpha = 0 (ratios mode)"),
         Param("alpha_max_deg", "float", 11.0, unit="deg", min=0, min_exclusive=True, max=90.0,
               doc="search limit for alpha when the aero model has no alpha_nodes_rad"),
-        Param("q0", "list[float]", [1.0, 0.0, 0.0, 0.0], doc="initial body->inertial quaternion (w, x, y, z), gyro"),
+        Param("q0", "list[float]", [1.0, 0.0, 0.0, 0.0], unit="1", doc="initial body->inertial quaternion (w, x, y, z), gyro"),
         Param("gyro_method", "str", "interpolated", choices=("interpolated", "constant"),
               doc="rate model between gyro samples"),
     ),

@@ -113,7 +113,7 @@ DESPIKE = Stage(
         Param("zero_min_level_m_s2", "float", 0.01, unit="m/s^2", min=0.0,
               doc="a zero is a dropout when its neighbours' median magnitude exceeds this"),
         Param("hampel_half_window", "int", 8, min=1, doc="Hampel rolling-window half-width, samples"),
-        Param("hampel_n_sigma", "float", 6.0, min=0, min_exclusive=True, doc="Hampel threshold, robust sigmas"),
+        Param("hampel_n_sigma", "float", 6.0, unit="1", min=0, min_exclusive=True, doc="Hampel threshold, robust sigmas"),
         Param("hampel_floor_m_s2", "float", 0.5, unit="m/s^2", min=0.0,
               doc="smallest deviation called a spike (quantised records have MAD = 0)"),
         Param("hampel_max_run", "int", 2, min=1, doc="longest run of outliers still called isolated spikes"),

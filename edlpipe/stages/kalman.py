@@ -251,7 +251,7 @@ def _params():
               doc="state transition matrix: forward differences (Christian III.B) or variational equations"),
         Param("iterations", "int", 1, min=1, doc="linearisations per update (1 = EKF; > 1 iterated EKF)"),
         Param("smoother", "bool", False, doc="add a Rauch-Tung-Striebel backward pass"),
-        Param("q_diag", "list[float]", [0.0] * 6, min=0,
+        Param("q_diag", "list[float]", [0.0] * 6, min=0, unit="(state unit)^2/s or (state unit)^2",
               doc="process noise diagonal (r, theta, phi, V_r, gamma, psi), SI/rad; see q_mode"),
         Param("q_mode", "str", "spectral_density", choices=("spectral_density", "per_step"),
               doc="q_diag as spectral density ((unit)^2/s) or per-epoch variance ((unit)^2)"),
@@ -263,7 +263,7 @@ def _params():
         Param("p0_sigma_azimuth_deg", "float", 0.02, unit="deg", min=0, doc="initial 1-sigma azimuth (Table 1)"),
         Param("p0_frame", "str", "inertial", choices=("inertial", "relative"),
               doc="frame of the speed/fpa/azimuth sigmas (Table 1: inertial)"),
-        Param("rtol", "float", 1e-10, min=0, min_exclusive=True, doc="integrator relative tolerance"),
+        Param("rtol", "float", 1e-10, unit="1", min=0, min_exclusive=True, doc="integrator relative tolerance"),
     )
 
 

@@ -50,7 +50,7 @@ def edlpipe_register_stages():
         Stage("demo_load_csv", _load, outputs=("table",),
               params=(Param("source", "path", doc="CSV file"),)),
         Stage("demo_scale", _scale, inputs=("table",), outputs=("table",),
-              params=(Param("column", "str", "a_m_s2"), Param("factor", "float", 1.0, min=0, min_exclusive=True))),
+              params=(Param("column", "str", "a_m_s2"), Param("factor", "float", 1.0, unit="1", min=0, min_exclusive=True))),
         Stage("demo_smooth", _smooth, inputs=("table",), outputs=("table",),
               params=(Param("window", "int", 5, unit="samples", min=1, max=1001),)),
         Stage("demo_stats", _stats, inputs=("table",), outputs=("stats",),

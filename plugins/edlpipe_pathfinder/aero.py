@@ -49,9 +49,9 @@ PATHFINDER_TABLE4 = ModelSpec(
     params=(
         Param("mach_interp", "str", "pchip", choices=("pchip", "linear"),
               doc="interpolant in Mach per tabulated alpha (linear = Christian et al.'s choice)"),
-        Param("ca_free_molecular", "float", 2.0, min=0, min_exclusive=True, doc="free-molecular C_A"),
-        Param("kn_continuum", "float", 1e-3, min=0, min_exclusive=True, doc="Knudsen number where the bridge starts"),
-        Param("kn_free_molecular", "float", 10.0, min=0, min_exclusive=True, doc="Knudsen number where it ends"),
+        Param("ca_free_molecular", "float", 2.0, unit="1", min=0, min_exclusive=True, doc="free-molecular C_A"),
+        Param("kn_continuum", "float", 1e-3, unit="1", min=0, min_exclusive=True, doc="Knudsen number where the bridge starts"),
+        Param("kn_free_molecular", "float", 10.0, unit="1", min=0, min_exclusive=True, doc="Knudsen number where it ends"),
     ),
     version="1",
     data_files=(str(TABLE4_CSV),),
