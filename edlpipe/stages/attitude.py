@@ -94,6 +94,10 @@ def _run_attitude(inputs, params, ctx):
         qg = Q.propagate(np.asarray(params.q0, float), tg, W, method=params.gyro_method)
         q = Q.slerp(tg, qg, t)
         extra = {"q_w": q[:, 0], "q_x": q[:, 1], "q_y": q[:, 2], "q_z": q[:, 3]}
+        # The sensed acceleration vector in body axes goes along, so that integrate_trajectory can rotate it
+        # into the inertial frame with q (Withers 3.6); axes the record lacks are zero.
+        extra.update({c: (acc[c].to_numpy(float) if c in axes else np.zeros(t.size))
+                      for c in ("a_x_m_s2", "a_y_m_s2", "a_z_m_s2")})
         traj = inputs.get("trajectory")
         if traj is not None and len(axes) == 3:
             tt = traj["t_s"].to_numpy(float)

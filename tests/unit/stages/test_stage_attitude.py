@@ -107,3 +107,45 @@ def test_gyro_mode_requires_gyro_input():
     acc = pd.DataFrame({"t_s": [0.0, 1.0], "a_z_m_s2": [1.0, 1.0], "flag": 0})
     with pytest.raises(ValueError, match="gyro input"):
         call_stage(ATTITUDE, {"accel": acc}, dict(mode="gyro"))
+
+
+def test_gyro_attitude_feeds_trajectory_like_head_on():
+    """attitude(gyro) -> integrate_trajectory closure: rebuild the body-frame acceleration a spinning (2 rpm)
+    vehicle would have sensed along the head-on trajectory of the real record; the gyro chain (rates ->
+    quaternion -> inertial acceleration -> Withers Eq. 8) must give back the head-on trajectory."""
+    from edlpipe.plugins import make_plugin_manager
+    from edlpipe.runner import collect_registry
+
+    stages, _, models = collect_registry(make_plugin_manager())
+    integrate = stages["integrate_trajectory"]
+    traj_params = dict(entry_state="pathfinder_engineering", gravity="mars_gmm1_j2", landing_radius_m=3389715.0)
+    raw = call_stage(READ_TELEMETRY, {}, dict(source=str(DATA), reader=AsimetReader(),
+                                                entry_epoch_offset_s=38.202))["accel"]
+    acc = raw[(raw["t_s"] > 10.0) & (raw["t_s"] < 90.0)].dropna()  # the 32 Hz part, through the peak
+    head = call_stage(ATTITUDE, {"accel": acc}, dict(mode="head_on"))["attitude"]
+    dr = call_stage(integrate, {"attitude": head}, traj_params, models=models)["trajectory"]
+    dr = dr[dr["t_s"] >= 10.0]  # the record's span (before it the head-on run is gravity only)
+    t = dr["t_s"].to_numpy()
+    r = dr[["x_eci_m", "y_eci_m", "z_eci_m"]].to_numpy()
+    v_rel = dr[["vx_eci_m_s", "vy_eci_m_s", "vz_eci_m_s"]].to_numpy() - np.cross([0, 0, 7.088236e-5], r)
+    a_inertial = -np.interp(t, head["t_s"], head["a_drag_m_s2"])[:, None] * v_rel / np.linalg.norm(
+        v_rel, axis=1, keepdims=True)
+    spin = 2 * np.pi * 2 / 60.0
+    q0 = Q.from_axis_angle(np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0), 0.7)
+    half = 0.5 * spin * (t - t[0])
+    q_t = Q.multiply(q0, np.column_stack([np.cos(half), 0 * half, 0 * half, np.sin(half)]))
+    a_body = Q.rotate(Q.conjugate(q_t), a_inertial)
+    body = pd.DataFrame({"t_s": t, "a_x_m_s2": a_body[:, 0], "a_y_m_s2": a_body[:, 1],
+                         "a_z_m_s2": a_body[:, 2], "flag": 0})
+    tg = np.arange(t[0], t[-1] + 1e-9, 1 / 200)
+    gyro = pd.DataFrame({"t_s": tg, "w_x_rad_s": 0.0, "w_y_rad_s": 0.0, "w_z_rad_s": spin})
+    att = call_stage(ATTITUDE, {"accel": body, "gyro": gyro}, dict(mode="gyro", q0=list(q0)))["attitude"]
+    assert {"q_w", "a_x_m_s2", "a_y_m_s2", "a_z_m_s2"} <= set(att.columns)
+    gy = call_stage(integrate, {"attitude": att}, traj_params, models=models)["trajectory"]
+    tg_out = gy["t_s"].to_numpy()
+    on = (tg_out >= 10.0) & (tg_out <= t[-1])
+    pos_dr = np.column_stack([np.interp(tg_out[on], t, r[:, k]) for k in range(3)])
+    dpos = np.linalg.norm(gy[["x_eci_m", "y_eci_m", "z_eci_m"]].to_numpy()[on] - pos_dr, axis=1)
+    dv = gy["v_rel_m_s"].to_numpy()[on] - np.interp(tg_out[on], t, dr["v_rel_m_s"].to_numpy())
+    assert dpos.max() < 0.05
+    assert np.abs(dv).max() < 1e-4
