@@ -1,0 +1,126 @@
+"""Print the Mars Pathfinder reconstruction's headline numbers from the pipeline's own datasets.
+
+Usage::
+
+    python scripts/pathfinder_numbers.py [pipelines/pathfinder.toml] [--cache-dir DIR]
+
+Runs the pipeline (cached stages are reused) and reads its datasets; every number printed here is what
+``edlpipe run pipelines/pathfinder.toml`` computed, not a separate calculation. Sections follow the issues:
+dead reckoning (peak deceleration; state at mortar fire from both entry states), reconstruction (EKF states and
+1-sigma at 171.4 s and 297 s, the altimeter's collapse of the altitude uncertainty, the nominal atmosphere's
+surface density and scale height, the nominal pulse against the measured one, temperatures), and the parachute
+C_D Monte Carlo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from edlpipe.runner import Session
+
+MORTAR_FIRE_S = 171.4  # Christian Table 2
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _at(df, t_s: float, col: str) -> float:
+    return float(np.interp(t_s, df["t_s"].to_numpy(), df[col].to_numpy()))
+
+
+def _state_line(df, t_s: float) -> str:
+    return (f"alt {_at(df, t_s, 'alt_m') / 1e3:8.3f} km  v_rel {_at(df, t_s, 'v_rel_m_s'):7.2f} m/s  "
+            f"fpa {_at(df, t_s, 'fpa_rel_deg'):7.3f} deg  lat {_at(df, t_s, 'lat_deg'):7.4f} N  "
+            f"lon {_at(df, t_s, 'lon_deg'):8.4f} E")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("pipeline", nargs="?", default=str(ROOT / "pipelines" / "pathfinder.toml"))
+    ap.add_argument("--cache-dir", default=None)
+    args = ap.parse_args(argv)
+    session = Session(Path(args.pipeline), args.cache_dir)
+    t0 = time.perf_counter()
+    results = session.run()
+    ran = [r.name for r in results if r.status == "ran"]
+    print(f"pipeline run: {time.perf_counter() - t0:.1f} s ({len(ran)} stages computed, "
+          f"{len(results) - len(ran)} cached)")
+    ds = session.load_dataset
+
+    print("\n== Dead reckoning (Withers Eq. 8, head-on, GMM-1 J2) ==")
+    acc = ds("accel_clean")
+    i = int(np.nanargmax(acc["a_z_m_s2"].to_numpy()))
+    print(f"peak measured deceleration {acc['a_z_m_s2'].iloc[i]:.2f} m/s^2 at t = {acc['t_s'].iloc[i]:.3f} s "
+          "after entry")
+    for name, label in (("trajectory_deadreckoning", "engineering state"),
+                        ("trajectory_deadreckoning_pds", "PDS state        ")):
+        print(f"at mortar fire ({MORTAR_FIRE_S} s), {label}: {_state_line(ds(name), MORTAR_FIRE_S)}")
+
+    print("\n== Nominal atmosphere and trajectory (Christian IV.C-D) ==")
+    nom_atm = ds("atmosphere_nominal")
+    meta = nom_atm.attrs.get("meta", {})
+    print(f"exponential segment: rho0 = {meta.get('rho0_kg_m3', float('nan')):.5f} kg/m^3, "
+          f"H = {meta.get('scale_height_m', float('nan')) / 1e3:.3f} km, joined at "
+          f"{meta.get('h_join_m', float('nan')) / 1e3:.3f} km")
+    nom = ds("trajectory_nominal")
+    raw = ds("accel_clean")
+    t = raw["t_s"].to_numpy()
+    a_meas = raw["a_z_m_s2"].to_numpy()
+    use = (t <= 171.0) & (a_meas > 1.0) & np.isfinite(a_meas)
+    a_nom = np.interp(t[use], nom["t_s"].to_numpy(), nom["a_drag_m_s2"].to_numpy())
+    ratio = a_nom / a_meas[use] - 1.0
+    print(f"nominal vs measured deceleration pulse (0-171 s, a > 1 m/s^2, {use.sum()} samples): "
+          f"rms ratio error {100 * np.sqrt(np.mean(ratio ** 2)):.3f} %, max {100 * np.abs(ratio).max():.2f} %")
+    for t_s in (MORTAR_FIRE_S, 277.0, 297.0):
+        print(f"nominal at {t_s:5.1f} s: {_state_line(nom, t_s)}")
+
+    print("\n== Best estimate (EKF" + (" + RTS smoother" if ds("trajectory").attrs.get("meta", {}).get(
+        "estimate") == "smoothed" else "") + ") ==")
+    best = ds("trajectory")
+    for t_s in (MORTAR_FIRE_S, 297.0):
+        print(f"at {t_s:5.1f} s: alt {_at(best, t_s, 'alt_m'):9.1f} +- {_at(best, t_s, 'alt_sigma_m'):.2f} m, "
+              f"v_rel {_at(best, t_s, 'v_rel_m_s'):7.2f} +- {_at(best, t_s, 'v_rel_sigma_m_s'):.2f} m/s, "
+              f"lat {_at(best, t_s, 'lat_deg'):.4f} +- {_at(best, t_s, 'lat_sigma_deg'):.4f} deg, "
+              f"lon {_at(best, t_s, 'lon_deg'):.4f} +- {_at(best, t_s, 'lon_sigma_deg'):.4f} deg")
+    for t_s in (170.0, 276.0, 277.0, 278.0, 297.0):
+        print(f"alt 1-sigma at {t_s:5.1f} s: {_at(best, t_s, 'alt_sigma_m'):8.2f} m")
+    inn = ds("innovations")
+    for name, grp in inn.groupby(["measurement", "component"]):
+        print(f"innovations {name[0]}/{name[1]}: n = {len(grp)}, mean NIS {grp['nis'].mean():.3f}, "
+              f"|innovation| <= 3 sigma for {100 * np.mean(np.abs(grp['innovation']) <= 3 * grp['innovation_sigma']):.1f} %")
+
+    print("\n== Atmosphere (Christian IV.F, Withers 5) ==")
+    atm = ds("atmosphere").sort_values("alt_m")
+    lowest = atm.iloc[0]
+    print(f"lowest sample {lowest['alt_m']:.0f} m: rho {lowest['rho_kg_m3']:.5f} kg/m^3, p {lowest['p_pa']:.1f} Pa, "
+          f"T {lowest['T_k']:.1f} K")
+    for h_km in (20, 40, 60, 80, 100):
+        h = h_km * 1e3
+        T = np.interp(h, atm["alt_m"], atm["T_k"])
+        sT = np.interp(h, atm["alt_m"], atm["T_sigma_k"])
+        rho = np.interp(h, atm["alt_m"], atm["rho_kg_m3"])
+        p = np.interp(h, atm["alt_m"], atm["p_pa"])
+        print(f"{h_km:3d} km: T {T:6.1f} +- {sT:5.1f} K, rho {rho:.4e} kg/m^3, p {p:.4e} Pa")
+
+    print("\n== Parachute C_D Monte Carlo (Christian VI) ==")
+    fit = ds("altimeter_fit")
+    for _, row in fit.iterrows():
+        print(f"altimeter fit order {int(row['fit_order'])}: t = {row['t_eval_s']:.2f} s, "
+              f"v = {row['v_m_s']:.2f} +- {row['v_sigma_m_s']:.2f} m/s, "
+              f"d2h/dt2 = {row['decel_m_s2']:.4f} +- {row['decel_sigma_m_s2']:.4f} m/s^2, "
+              f"rms {row['residual_rms_m']:.3f} m")
+    summ = ds("parachute_cd_summary")
+    for _, row in summ.iterrows():
+        print(f"{row['case']:>18}: mean {row['cd_mean']:.4f}, 3-sigma {row['cd_3sigma']:.4f}, "
+              f"[{row['cd_p0_135']:.4f}, {row['cd_p99_865']:.4f}], n = {int(row['n_samples'])}, seed {int(row['seed'])}")
+    q, w = summ.set_index("case").loc[["quasi_steady", "with_deceleration"], "cd_mean"]
+    print(f"increase of the mean with the deceleration term: {100 * (w - q) / q:.2f} % of the quasi-steady "
+          f"mean ({100 * (w - q) / w:.2f} % of the new one, as Table 8 prints it)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
