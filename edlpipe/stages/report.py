@@ -12,12 +12,15 @@ Figures (each drawn only when its inputs are wired):
 * ``parachute_cd_sensitivity.png``: first-order variance shares per input and case (``parachute_cd_sensitivity``).
 
 Output ``report``: one row per figure, ``figure`` (name), ``file`` (file name) and ``path`` (where the runner
-stored it). matplotlib is an optional extra (``pip install edlpipe[plot]``), imported lazily with the Agg
-backend; the stage never opens files itself.
+stored it, relative to the stage's cache entry). matplotlib is an optional extra (``pip install edlpipe[plot]``),
+imported lazily with the Agg backend; the stage never opens files itself. Without matplotlib the stage warns and
+returns an empty table, so a pipeline with a report stage still runs on the base install; the stage's version
+records whether matplotlib was there, so installing it later reruns the report (and only the report).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import io
 
 import numpy as np
@@ -28,14 +31,19 @@ from edlpipe import Input, Param, Stage, hookimpl
 __all__ = ["REPORT"]
 
 
+def _have_matplotlib() -> bool:
+    return importlib.util.find_spec("matplotlib") is not None
+
+
 def _figure_module():
+    """matplotlib's Figure class (Agg backend), or None when matplotlib is not installed."""
     try:
         import matplotlib
 
         matplotlib.use("Agg", force=False)
         from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RuntimeError("the report stage needs matplotlib: pip install 'edlpipe[plot]'") from exc
+    except ImportError:
+        return None
     return Figure
 
 
@@ -148,6 +156,11 @@ def _sensitivity_figure(Figure, sens):
 def _run(inputs, params, ctx):
     """PNG figures of the wired datasets; returns the table of files written."""
     Figure = _figure_module()
+    if Figure is None:
+        ctx.warn("report: matplotlib is not installed, no figures drawn (pip install 'edlpipe[plot]')")
+        empty = pd.DataFrame({"figure": pd.Series(dtype=str), "file": pd.Series(dtype=str),
+                              "path": pd.Series(dtype=str)})
+        return {"report": empty}
     jobs = []
     if "trajectory" in inputs or "trajectory_deadreckoning" in inputs:
         jobs.append(("trajectory", lambda: _trajectory_figure(Figure, inputs.get("trajectory"),
@@ -164,8 +177,8 @@ def _run(inputs, params, ctx):
     rows = []
     for i, (name, draw) in enumerate(jobs):
         filename = f"{params.prefix}{name}.png"
-        path = ctx.artifact(filename, _png(draw(), params.dpi))
-        rows.append({"figure": name, "file": filename, "path": str(path)})
+        ctx.artifact(filename, _png(draw(), params.dpi))
+        rows.append({"figure": name, "file": filename, "path": f"artifacts/{filename}"})
         ctx.progress(i + 1, len(jobs), name)
     if not rows:
         ctx.warn("report: no inputs wired; no figures drawn")
@@ -174,19 +187,24 @@ def _run(inputs, params, ctx):
     return {"report": df}
 
 
-REPORT = Stage(
-    name="report",
-    func=_run,
-    inputs=tuple(Input(n, optional=True) for n in ("trajectory", "trajectory_deadreckoning", "innovations",
-                                                    "atmosphere", "parachute_cd_samples",
-                                                    "parachute_cd_sensitivity")),
-    outputs=("report",),
-    params=(Param("dpi", "int", 110, min=30, max=600, doc="PNG resolution"),
-            Param("prefix", "str", "", doc="prefix of the file names")),
-    version="1",
-)
+def report_stage(with_plots: bool) -> Stage:
+    """The report stage; its version says whether it can draw (matplotlib installed)."""
+    return Stage(
+        name="report",
+        func=_run,
+        inputs=tuple(Input(n, optional=True) for n in ("trajectory", "trajectory_deadreckoning", "innovations",
+                                                        "atmosphere", "parachute_cd_samples",
+                                                        "parachute_cd_sensitivity")),
+        outputs=("report",),
+        params=(Param("dpi", "int", 110, min=30, max=600, doc="PNG resolution"),
+                Param("prefix", "str", "", doc="prefix of the file names")),
+        version="1" if with_plots else "1+no-matplotlib",
+    )
+
+
+REPORT = report_stage(with_plots=True)
 
 
 @hookimpl
 def edlpipe_register_stages():
-    return [REPORT]
+    return [report_stage(with_plots=_have_matplotlib())]

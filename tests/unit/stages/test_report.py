@@ -79,3 +79,23 @@ def test_inputs_not_mutated():
     call_stage(REPORT, ins, {"dpi": 40})
     for k in ins:
         assert ins[k].equals(copies[k])
+
+
+def test_without_matplotlib_warns_returns_empty_and_changes_version(monkeypatch):
+    """The base install (no matplotlib) still runs a pipeline with a report stage; the stage version differs, so
+    installing matplotlib later reruns the report."""
+    import edlpipe.stages.report as report
+
+    monkeypatch.setattr(report, "_figure_module", lambda: None)
+    monkeypatch.setattr(report, "_have_matplotlib", lambda: False)
+    ctx = FakeContext()
+    (stage,) = report.edlpipe_register_stages()
+    out = call_stage(stage, _inputs(), {"dpi": 40}, ctx=ctx)["report"]
+    assert out.empty and list(out.columns) == ["figure", "file", "path"]
+    assert any("matplotlib" in w for w in ctx.warnings) and not ctx.artifacts
+    assert stage.version != REPORT.version
+
+
+def test_paths_are_relative_to_the_cache_entry():
+    out = call_stage(REPORT, {"atmosphere": _atm()}, {"dpi": 40})["report"]
+    assert out["path"].tolist() == ["artifacts/atmosphere.png"]
