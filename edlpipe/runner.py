@@ -404,9 +404,11 @@ def _diff_reasons(old: dict, new: dict, stale_ids: set[str]) -> list[str]:
     for k in sorted(set(old.get("models", {})) | set(new["models"])):
         if old.get("models", {}).get(k) != new["models"].get(k):
             reasons.append(f"model {k} changed")
+    changed_up = []
     for slot, up in sorted(new.get("upstream", {}).items()):
-        if old.get("inputs", {}).get(slot) != new["inputs"].get(slot):
-            reasons.append(f"upstream {up} changed")
+        if old.get("inputs", {}).get(slot) != new["inputs"].get(slot) and up not in changed_up:
+            changed_up.append(up)
+    reasons.extend(f"upstream {up} changed" for up in changed_up)
     return reasons
 
 

@@ -117,13 +117,13 @@ class Param:
             base = f"the name of a registered {self.model_kind} model"
         if base is None and self.type.startswith("models:"):
             base = f"a list of tables naming registered {self.model_kind} models (model = ...)"
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
         parts = [base or self.type]
         if self.min is not None:
             parts.append(("> " if self.min_exclusive else ">= ") + _fmt(self.min))
         if self.max is not None:
             parts.append(("< " if self.max_exclusive else "<= ") + _fmt(self.max))
-        if self.choices:
-            parts.append("one of " + ", ".join(repr(c) for c in self.choices))
         return " ".join(parts[:1]) + ("" if len(parts) == 1 else " " + " and ".join(parts[1:]))
 
     def check(self, value: Any) -> Any:

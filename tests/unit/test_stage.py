@@ -77,10 +77,10 @@ def test_check_bounds(param, ok, bad, message):
 def test_check_choices():
     p = Param("method", "str", "pchip", choices=("pchip", "linear"))
     assert p.check("linear") == "linear"
-    with pytest.raises(ParamError, match="method must be a string one of 'pchip', 'linear'; got 'cubic'"):
+    with pytest.raises(ParamError, match="method must be one of 'pchip', 'linear'; got 'cubic'"):
         p.check("cubic")
     n = Param("order", "int", 2, choices=(2, 4), min=1)
-    assert "an integer >= 1 and one of 2, 4" == n.expected()
+    assert "one of 2, 4" == n.expected()
     with pytest.raises(ParamError):
         n.check(3)
 
