@@ -145,31 +145,84 @@ class AeroTable:
             self._curves.append((m, y, PchipInterpolator(m, y, axis=0) if (mach_interp == "pchip" and m.size > 1)
                                  else None))
         self.mach_range = (float(mach.min()), float(mach.max()))
+        self._grid, self._poly = self._common_breakpoint_polynomials()
 
-    def _at_node(self, j: int, mach: np.ndarray) -> np.ndarray:
-        """(C_A, C_N) at tabulated alpha j, Mach clamped to that alpha's rows; shape mach.shape + (2,)."""
-        m, y, pchip = self._curves[j]
-        mc = np.clip(mach, m[0], m[-1])
-        if pchip is not None:
-            return pchip(mc)
-        return np.stack([np.interp(mc, m, y[:, 0]), np.interp(mc, m, y[:, 1])], axis=-1)
+    def _common_breakpoint_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every alpha node's Mach interpolant re-expanded on the union of all the table's Mach values.
+
+        Returns
+        -------
+        grid : ndarray (n_grid,)
+            Sorted union of the tabulated Mach numbers; interval i is [grid[i], grid[i + 1]) and the last one is
+            [grid[-1], inf).
+        poly : ndarray (n_alpha, n_grid, 4, 2)
+            ``poly[j, i, p]`` is the coefficient of (M - grid[i])**p of alpha node j's (C_A, C_N) on interval i.
+
+        Notes
+        -----
+        On each union interval a node's curve is one cubic piece of its own PCHIP (or linear) interpolant, or the
+        constant of its clamped end value, so a Taylor re-expansion about the interval start is the same
+        polynomial: one ``searchsorted`` and one Horner evaluation then serve all alpha nodes (the per-node
+        ``PPoly`` calls cost ~10 us each, and the flight model calls this at every right-hand-side evaluation).
+        At a node's own Mach values the constant term is the tabulated value itself, so table rows are returned
+        exactly; elsewhere the result differs from the per-node evaluation by floating-point rounding only.
+        """
+        grid = np.unique(np.concatenate([m for m, _, _ in self._curves]))
+        poly = np.zeros((len(self._curves), grid.size, 4, 2))
+        for j, (m, y, pchip) in enumerate(self._curves):
+            # piece of the node's own interpolant containing each union breakpoint (-1: below, n-1: above range)
+            piece = np.searchsorted(m, grid, side="right") - 1
+            inside = (piece >= 0) & (piece < m.size - 1)
+            poly[j, piece < 0, 0] = y[0]
+            poly[j, piece >= m.size - 1, 0] = y[-1]
+            if not inside.any():
+                continue
+            pc, u = piece[inside], grid[inside]
+            d = (u - m[pc])[:, None]
+            if pchip is not None:  # PPoly coefficients, highest power first: c[0] (x-x_k)^3 + ... + c[3]
+                c3, c2, c1, c0 = (pchip.c[p, pc] for p in range(4))
+            else:
+                c0 = y[pc]
+                c1 = (y[pc + 1] - y[pc]) / (m[pc + 1] - m[pc])[:, None]
+                c2 = c3 = np.zeros_like(c0)
+            # Taylor coefficients about u = m[pc] + d; d = 0 (u is one of this node's Mach values) keeps c0 = y
+            poly[j, inside, 0] = c0 + d * (c1 + d * (c2 + d * c3))
+            poly[j, inside, 1] = c1 + d * (2.0 * c2 + 3.0 * d * c3)
+            poly[j, inside, 2] = c2 + 3.0 * d * c3
+            poly[j, inside, 3] = c3
+        return grid, poly
 
     def continuum(self, alpha_rad, mach):
-        """Continuum (C_A, C_N) at total angle of attack ``alpha_rad`` (rad) and Mach ``mach`` (broadcast)."""
-        alpha, mach = np.broadcast_arrays(np.asarray(alpha_rad, dtype=float), np.asarray(mach, dtype=float))
-        sign = np.where(alpha < 0, -1.0, 1.0)
+        """Continuum (C_A, C_N) at total angle of attack ``alpha_rad`` (rad) and Mach ``mach`` (broadcast).
+
+        Notes
+        -----
+        Vectorised over samples with no loop over alpha nodes (the flight model calls this at every right-hand
+        side evaluation, mostly with a handful of samples). The two bracketing nodes' polynomial coefficients on
+        the Mach interval (:meth:`_common_breakpoint_polynomials`) are blended linearly in alpha as
+        ``(1 - w) lo + w hi`` -- exact at both nodes -- and evaluated by Horner's rule in ``M - grid[i]``.
+        """
+        alpha = np.asarray(alpha_rad, dtype=float)
+        mach = np.asarray(mach, dtype=float)
+        if self.alpha_nodes_rad.size == 1 and alpha.shape != mach.shape:
+            alpha, mach = np.broadcast_arrays(alpha, mach)
+        # Otherwise alpha and Mach broadcast through the fancy indexing below (e.g. one alpha, several Mach).
+        grid = self._grid
+        # np.minimum/np.maximum rather than np.clip: a few times cheaper on small arrays, same result (NaN kept)
+        mc = np.minimum(np.maximum(mach, grid[0]), grid[-1])
+        i = grid.searchsorted(mc, side="right") - 1
+        dx = (mc - grid[i])[..., None]
         nodes = self.alpha_nodes_rad
-        a = np.clip(np.abs(alpha), nodes[0], nodes[-1])
         if nodes.size == 1:
-            y = self._at_node(0, mach)
-            return y[..., 0], sign * y[..., 1]
-        k = np.clip(np.searchsorted(nodes, a, side="right") - 1, 0, nodes.size - 2)
-        w = (a - nodes[k]) / (nodes[k + 1] - nodes[k])
-        vals = np.stack([self._at_node(j, mach) for j in range(nodes.size)])  # (n_alpha, ..., 2); n_alpha small
-        lo = np.take_along_axis(vals, k[None, ..., None], axis=0)[0]
-        hi = np.take_along_axis(vals, (k + 1)[None, ..., None], axis=0)[0]
-        y = lo + w[..., None] * (hi - lo)
-        return y[..., 0], sign * y[..., 1]
+            c = self._poly[0, i]
+        else:
+            a = np.abs(alpha)
+            k = np.minimum(np.maximum(nodes.searchsorted(a, side="right") - 1, 0), nodes.size - 2)
+            # clamping w to [0, 1] is the clamp of |alpha| to the tabulated alpha range
+            w = np.minimum(np.maximum((a - nodes[k]) / (nodes[k + 1] - nodes[k]), 0.0), 1.0)[..., None, None]
+            c = (1.0 - w) * self._poly[k, i] + w * self._poly[k + 1, i]
+        y = c[..., 0, :] + dx * (c[..., 1, :] + dx * (c[..., 2, :] + dx * c[..., 3, :]))
+        return y[..., 0], np.where(alpha < 0, -y[..., 1], y[..., 1])
 
     def coefficients(self, alpha_rad, mach, knudsen=None):
         """Axial and normal force coefficients (C_A, C_N).

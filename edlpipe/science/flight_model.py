@@ -258,6 +258,16 @@ class FlightModel:
     def aero_terms(self, t_s, X, seg=None):
         """Dynamic pressure and drag/axial areas at (t, X).
 
+        Parameters
+        ----------
+        t_s : float or array_like
+            Time(s), s, broadcastable to ``X[0]``.
+        X : array (6,) or (6, N)
+            State(s).
+        seg : int, optional
+            Segment index for every sample (an integration piece: the breakpoints keep it inside one segment);
+            None to look each sample's segment up from ``t_s``.
+
         Returns
         -------
         q_pa, drag_area_m2, axial_area_m2, mass_kg : ndarray
@@ -266,31 +276,45 @@ class FlightModel:
         X = np.asarray(X, float)
         scalar = X.ndim == 1
         X2 = X[:, None] if scalar else X
-        t = np.broadcast_to(np.asarray(t_s, float), X2[0].shape).astype(float)
-        idx = self.segment_index(t) if seg is None else np.full(t.shape, int(seg))
         alt = X2[R] - self.r_ref_m
         v = X2[V]
         q = 0.5 * self.atmosphere.density(alt) * v ** 2
-        cd_area = np.zeros(t.shape)
-        ca_area = np.zeros(t.shape)
-        for k in np.unique(idx):  # loop over the few segments present, not over samples
-            s = self.segments[int(k)]
-            sel = idx == k
-            if s.aero is not None:
-                alpha = np.broadcast_to(np.asarray(self._alpha(t[sel]), float), t[sel].shape)
-                C_A, C_N = s.aero.coefficients(alpha, self._mach(alt[sel], v[sel]))
-                C_A = np.broadcast_to(np.asarray(C_A, float), alpha.shape)
-                C_N = np.broadcast_to(np.asarray(C_N, float), alpha.shape)
-                cd_area[sel] = (C_A * np.cos(alpha) + C_N * np.sin(alpha)) * s.ref_area_m2
-                ca_area[sel] = C_A * s.ref_area_m2
-            if s.parachute:
-                chute = self.parachute.drag_area_m2(t[sel])
-                cd_area[sel] += chute
-                ca_area[sel] += chute
-        m = self._mass[idx]
+        if seg is not None:
+            # One segment for all samples (the integrator's right-hand side, called ~10^5 times per filter run):
+            # no segment look-up or masks, and a scalar time keeps alpha and the parachute term scalar.
+            t = np.asarray(t_s, float)
+            cd, ca = self._segment_areas(int(seg), t, alt, v)
+            zero = np.zeros(v.shape)
+            cd_area, ca_area = zero + cd, zero + ca
+            m = np.full(v.shape, self._mass[int(seg)])
+        else:
+            t = np.broadcast_to(np.asarray(t_s, float), v.shape).astype(float)
+            idx = self.segment_index(t)
+            cd_area = np.zeros(t.shape)
+            ca_area = np.zeros(t.shape)
+            for k in np.unique(idx):  # loop over the few segments present, not over samples
+                sel = idx == k
+                cd_area[sel], ca_area[sel] = self._segment_areas(int(k), t[sel], alt[sel], v[sel])
+            m = self._mass[idx]
         if scalar:
             return q[0], cd_area[0], ca_area[0], m[0]
         return q, cd_area, ca_area, m
+
+    def _segment_areas(self, k: int, t, alt, v):
+        """(C_D S + C_D0 S_0 f(t), C_A S + C_D0 S_0 f(t)) in m^2 for samples of segment k (broadcast shapes)."""
+        s = self.segments[k]
+        cd_area = ca_area = 0.0
+        if s.aero is not None:
+            alpha = np.asarray(self._alpha(t), float)
+            C_A, C_N = s.aero.coefficients(alpha, self._mach(alt, v))
+            C_A = np.asarray(C_A, float)
+            cd_area = (C_A * np.cos(alpha) + np.asarray(C_N, float) * np.sin(alpha)) * s.ref_area_m2
+            ca_area = C_A * s.ref_area_m2
+        if s.parachute:
+            chute = self.parachute.drag_area_m2(t)
+            cd_area = cd_area + chute
+            ca_area = ca_area + chute
+        return cd_area, ca_area
 
     def _mach(self, alt, v):
         if self.mach_for_aero is not None:

@@ -24,6 +24,8 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .rk import EMBEDDED_METHODS, integrate_embedded
+
 __all__ = [
     "FD_REL_STEP",
     "FD_MAX_STEP",
@@ -32,7 +34,13 @@ __all__ = [
     "propagate_batched",
     "stm_variational",
     "make_transition",
+    "INTEGRATORS",
 ]
+
+INTEGRATORS = ("embedded", "solve_ivp")
+"""Integrators of :func:`propagate_batched`: :func:`edlpipe.science.rk.integrate_embedded` (default; the same
+embedded Runge-Kutta pair and error control as ``solve_ivp`` without its per-call set-up, which dominates on
+the filter's 1/32 s intervals) or :func:`scipy.integrate.solve_ivp` itself."""
 
 FD_REL_STEP = 1e-4
 """Relative finite-difference step: 0.01 % of the perturbed state (Christian et al., section III.B)."""
@@ -117,6 +125,7 @@ def propagate_batched(
     method: str = "DOP853",
     rtol: float = 1e-10,
     atol: float | Sequence[float] = 1e-10,
+    integrator: str = "embedded",
 ) -> np.ndarray:
     """Integrate a stack of states as one system: the ``propagate`` of :func:`stm_finite_difference` (batched).
 
@@ -135,12 +144,21 @@ def propagate_batched(
         ``segment_of(t_mid) -> seg`` passed to rhs for each piece, so a piece never evaluates the next segment's
         forces at its end point.
     method, rtol, atol
-        :func:`scipy.integrate.solve_ivp` settings; ``atol`` may be per state component (length n).
+        Runge-Kutta pair (``"DOP853"`` or ``"RK45"``; any :func:`scipy.integrate.solve_ivp` method with
+        ``integrator="solve_ivp"``) and tolerances; ``atol`` may be per state component (length n).
+    integrator : {"embedded", "solve_ivp"}
+        :func:`edlpipe.science.rk.integrate_embedded` or :func:`scipy.integrate.solve_ivp` (see
+        :data:`INTEGRATORS`). Both control the local error of the whole stack to rtol/atol, so the common-step
+        property that makes the finite differences clean holds for either.
 
     Returns
     -------
     X1 : array, shape like X0
     """
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}; got {integrator!r}")
+    if integrator == "embedded" and method not in EMBEDDED_METHODS:
+        raise ValueError(f"integrator 'embedded' supports methods {EMBEDDED_METHODS}; got {method!r}")
     X0 = np.asarray(X0, dtype=float)
     single = X0.ndim == 1
     stack = np.atleast_2d(X0)
@@ -154,6 +172,9 @@ def propagate_batched(
             Xs = yy.reshape(n, k)
             return (rhs(t, Xs) if segment_of is None else rhs(t, Xs, seg)).ravel()
 
+        if integrator == "embedded":
+            y = integrate_embedded(fun, a, b, y, method=method, rtol=rtol, atol=atol_vec)
+            continue
         sol = solve_ivp(fun, (a, b), y, method=method, rtol=rtol, atol=atol_vec)
         if not sol.success:
             raise RuntimeError(f"batched propagation failed on [{a}, {b}] s: {sol.message}")
@@ -234,6 +255,7 @@ def make_transition(
     atol: float | Sequence[float] = 1e-10,
     rel_step: float = FD_REL_STEP,
     max_step: float = FD_MAX_STEP,
+    integrator: str = "embedded",
 ) -> Callable[[float, float, np.ndarray], tuple[np.ndarray, np.ndarray]]:
     """Build the ``transition(t_a, t_b, X_a) -> (X_b, Phi)`` callable of :func:`run_filter`.
 
@@ -250,11 +272,14 @@ def make_transition(
         Integration settings (see :func:`propagate_batched`).
     rel_step, max_step
         Finite-difference step rule.
+    integrator : {"embedded", "solve_ivp"}
+        Integrator of the finite-difference propagation (:func:`propagate_batched`); the variational equations
+        always use :func:`scipy.integrate.solve_ivp`.
     """
     if stm == "finite_difference":
         def propagate(a, b, Xs):
             return propagate_batched(rhs, a, b, Xs, breakpoints=breakpoints, segment_of=segment_of,
-                                     method=method, rtol=rtol, atol=atol)
+                                     method=method, rtol=rtol, atol=atol, integrator=integrator)
 
         def transition(a, b, X):
             return stm_finite_difference(propagate, a, b, X, rel_step=rel_step, max_step=max_step, batched=True)
