@@ -88,6 +88,13 @@ def main(argv=None) -> int:
     for t_s in (170.0, 276.0, 277.0, 278.0, 297.0):
         print(f"alt 1-sigma at {t_s:5.1f} s: {_at(best, t_s, 'alt_sigma_m'):8.2f} m")
     inn = ds("innovations")
+    alt_inn = inn[(inn["component"] == "altitude")].sort_values("t_s")
+    if len(alt_inn):
+        first = alt_inn.iloc[0]
+        r_alt = 0.3  # Christian Table 5 altimeter noise (m), the R of the update
+        prior = np.sqrt(max(first["innovation_sigma"] ** 2 - r_alt ** 2, 0.0))
+        print(f"filter (forward pass) altitude 1-sigma just before the first altimeter update at "
+              f"{first['t_s']:.1f} s: {prior:.1f} m; first altitude innovation {first['innovation']:.1f} m")
     for name, grp in inn.groupby(["measurement", "component"]):
         print(f"innovations {name[0]}/{name[1]}: n = {len(grp)}, mean NIS {grp['nis'].mean():.3f}, "
               f"|innovation| <= 3 sigma for {100 * np.mean(np.abs(grp['innovation']) <= 3 * grp['innovation_sigma']):.1f} %")

@@ -15,8 +15,9 @@ Process noise ``q_diag`` (order r, theta, phi, V_r, gamma, psi; SI and radians):
 m^2/s^3, rad^2/s, rad^2/s), integrated over each step; with ``"per_step"`` the diagonal of Q_k in (unit)^2 added at
 every epoch (its effect then depends on the measurement rate).
 
-Initial covariance: ``p0_sigma_*`` default to Christian Table 1. With ``p0_frame = "inertial"`` (the table's frame:
-inertial speed, flight-path angle and azimuth) they are mapped to the relative state by the Jacobian of Eq. 7-9 at
+Initial covariance: ``p0_sigma_*`` default to the entry-state model's published 1-sigma (Pathfinder: Christian
+Table 1), in its velocity frame. With ``p0_frame = "inertial"`` (Table 1's frame: inertial speed, flight-path angle
+and azimuth) they are mapped to the relative state by the Jacobian of Eq. 7-9 at
 the initial state; with ``"relative"`` they are taken as sigmas of (r, lon, lat, V_r, gamma, heading) directly.
 
 Outputs: ``trajectory`` (the columns of ``trajectory_nominal`` plus 1-sigma columns, filtered or smoothed
@@ -33,14 +34,16 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from edlpipe.errors import DataError
 from edlpipe import Input, Param, Stage, hookimpl
 from edlpipe.science import dynamics3dof as d3
 from edlpipe.science import kalman as kf
+from edlpipe.science.flight_model import DEFAULT_ATOL
+from edlpipe.stages.nominal import NOMINAL_TRAJECTORY, flight_model_from_params
 
 __all__ = ["FilterEnvironment", "relative_covariance_from_sigmas", "state_from_trajectory", "reconstruct",
-           "trajectory_frame", "flight_model_from_params"]
+           "trajectory_frame"]
 
-_ATOL = (1e-4, 1e-12, 1e-12, 1e-7, 1e-11, 1e-11)  # m, rad, rad, m/s, rad, rad
 
 
 @dataclass(frozen=True)
@@ -158,7 +161,7 @@ def reconstruct(fm, t_nom: np.ndarray, X_nom: np.ndarray, models, inputs, *, X0=
     obs = _observations(bound, inputs)
     seg = lambda tm: int(fm.segment_index(tm))
     transition = kf.make_transition(fm.rhs, fm.jacobian, stm=stm, breakpoints=fm.breakpoints(), segment_of=seg,
-                                    rtol=rtol, atol=_ATOL)
+                                    rtol=rtol, atol=DEFAULT_ATOL)
     q = None
     if np.any(np.asarray(q_diag) > 0):
         q = lambda ta, tb, X, Phi: kf.process_noise(q_diag, tb - ta, Phi, q_mode)
@@ -192,23 +195,35 @@ _FM_PARAM_NAMES = ("entry_state", "gravity", "aero", "segments", "cd0", "parachu
 same ones (same names, so a pipeline's ``[constants]`` keeps both stages on one model)."""
 
 
-def flight_model_from_params(inputs, params):
-    """The nominal flight model, built exactly as ``nominal_trajectory`` builds it (same parameters)."""
-    from edlpipe.science.flight_model import FlightModel, Parachute, TabulatedAtmosphere
-    from edlpipe.stages.nominal import _segments
+NIS_WARN = 100.0
+"""An update whose normalised innovation squared exceeds this (chi-square tail probability < 1e-20 for up to
+three components) means the filter's covariance is inconsistent with the data."""
 
-    at = inputs["atmosphere"]
-    sound = at["sound_speed_m_s"].to_numpy(float) if "sound_speed_m_s" in at.columns else None
-    atmos = TabulatedAtmosphere(at["alt_m"].to_numpy(float), at["rho_kg_m3"].to_numpy(float), sound)
-    chute = Parachute(params.cd0, params.parachute_area_m2, params.inflation_start_s, params.full_inflation_s,
-                      params.inflation_exponent)
-    alpha = np.radians(params.alpha_deg)
-    att = inputs.get("attitude")
-    if att is not None and "alpha_total_rad" in att.columns:
-        ta, aa = att["t_s"].to_numpy(float), att["alpha_total_rad"].to_numpy(float)
-        alpha = lambda t: np.interp(t, ta, aa)  # noqa: E731 - total angle of attack history
-    return FlightModel(_segments(params.segments, params.aero), atmos, params.gravity, params.omega_rad_s,
-                       params.landing_radius_m, parachute=chute, alpha_rad=alpha)
+
+def _warn_on_inconsistent_innovations(innov: pd.DataFrame, ctx) -> None:
+    for name, grp in innov.groupby("measurement", sort=False):
+        worst = grp.loc[grp["nis"].idxmax()]
+        if worst["nis"] > NIS_WARN:
+            ctx.warn(f"ekf: {name} update at {worst['t_s']:.2f} s has NIS {worst['nis']:.3g} (> {NIS_WARN:g}): the "
+                     "covariance is too small for the data there; consider process noise (q_diag) or a wider R")
+
+
+_P0_PARAMS = ("p0_sigma_r_m", "p0_sigma_lat_deg", "p0_sigma_lon_deg", "p0_sigma_speed_m_s", "p0_sigma_fpa_deg",
+              "p0_sigma_azimuth_deg")
+
+
+def _initial_sigmas(params, entry_state) -> np.ndarray:
+    """1-sigma of (r, lat, lon, speed, fpa, azimuth) in SI/radians: the ``p0_sigma_*`` given, the rest from the
+    entry-state model's published uncertainties (Pathfinder: Christian Table 1)."""
+    published = np.sqrt(np.diag(entry_state.published_covariance())) if hasattr(
+        entry_state, "published_covariance") else np.full(6, np.nan)
+    sig = np.array([params[name] for name in _P0_PARAMS], dtype=float)  # None -> nan
+    sig[[1, 2, 4, 5]] = np.radians(sig[[1, 2, 4, 5]])
+    sig = np.where(np.isnan(sig), published, sig)
+    if np.isnan(sig).any():
+        missing = [name for name, v in zip(_P0_PARAMS, sig) if np.isnan(v)]
+        raise DataError(f"ekf: the entry state gives no uncertainty for {', '.join(missing)}; set them")
+    return sig
 
 
 def _run(inputs, params, ctx):
@@ -223,10 +238,8 @@ def _run(inputs, params, ctx):
     t_nom, X_nom = t_nom[keep], X_nom[keep]
     if t_nom.size == 0 or t_nom[0] > t0:
         t_nom, X_nom = np.concatenate([[t0], t_nom]), np.vstack([X0, X_nom])
-    sig = np.array([params.p0_sigma_r_m, np.radians(params.p0_sigma_lat_deg), np.radians(params.p0_sigma_lon_deg),
-                    params.p0_sigma_speed_m_s, np.radians(params.p0_sigma_fpa_deg),
-                    np.radians(params.p0_sigma_azimuth_deg)])
-    P0 = relative_covariance_from_sigmas(X0, sig, fm.omega_rad_s, params.p0_frame)
+    P0 = relative_covariance_from_sigmas(X0, _initial_sigmas(params, es), fm.omega_rad_s,
+                                         params.p0_frame or getattr(es, "velocity_frame", "inertial"))
     if len(params.q_diag) != 6:
         raise ValueError(f"q_diag must have 6 values (r, theta, phi, V_r, gamma, psi); got {len(params.q_diag)}")
     res = reconstruct(fm, t_nom, X_nom, list(params.measurements or []), inputs, X0=X0, P0=P0, stm=params.stm,
@@ -239,6 +252,7 @@ def _run(inputs, params, ctx):
     traj.attrs["meta"] = {"estimate": "smoothed" if params.smoother else "filtered", "stm": params.stm,
                           "iterations": int(params.iterations), "n_innovations": len(res.innovations)}
     innov = pd.DataFrame(res.innovations, columns=_INNOV_COLS)
+    _warn_on_inconsistent_innovations(innov, ctx)
     innov.attrs["units"] = {"z": "SI (per component)", "h": "SI (per component)", "innovation": "SI (per component)",
                             "innovation_sigma": "SI (per component)", "nis": "1"}
     return {"trajectory": traj, "innovations": innov}
@@ -255,21 +269,25 @@ def _params():
               doc="process noise diagonal (r, theta, phi, V_r, gamma, psi), SI/rad; see q_mode"),
         Param("q_mode", "str", "spectral_density", choices=("spectral_density", "per_step"),
               doc="q_diag as spectral density ((unit)^2/s) or per-epoch variance ((unit)^2)"),
-        Param("p0_sigma_r_m", "float", 1700.0, unit="m", min=0, doc="initial 1-sigma radius (Table 1: 1.7 km)"),
-        Param("p0_sigma_lat_deg", "float", 0.04, unit="deg", min=0, doc="initial 1-sigma latitude (Table 1)"),
-        Param("p0_sigma_lon_deg", "float", 0.01, unit="deg", min=0, doc="initial 1-sigma longitude (Table 1)"),
-        Param("p0_sigma_speed_m_s", "float", 0.7, unit="m/s", min=0, doc="initial 1-sigma speed (Table 1)"),
-        Param("p0_sigma_fpa_deg", "float", 0.02, unit="deg", min=0, doc="initial 1-sigma flight-path angle (Table 1)"),
-        Param("p0_sigma_azimuth_deg", "float", 0.02, unit="deg", min=0, doc="initial 1-sigma azimuth (Table 1)"),
-        Param("p0_frame", "str", "inertial", choices=("inertial", "relative"),
-              doc="frame of the speed/fpa/azimuth sigmas (Table 1: inertial)"),
+        Param("p0_sigma_r_m", "float", None, unit="m", min=0,
+              doc="initial 1-sigma radius (default: the entry-state model's; Pathfinder Table 1)"),
+        Param("p0_sigma_lat_deg", "float", None, unit="deg", min=0,
+              doc="initial 1-sigma latitude (default: the entry-state model's; Pathfinder Table 1)"),
+        Param("p0_sigma_lon_deg", "float", None, unit="deg", min=0,
+              doc="initial 1-sigma longitude (default: the entry-state model's; Pathfinder Table 1)"),
+        Param("p0_sigma_speed_m_s", "float", None, unit="m/s", min=0,
+              doc="initial 1-sigma speed (default: the entry-state model's; Pathfinder Table 1)"),
+        Param("p0_sigma_fpa_deg", "float", None, unit="deg", min=0,
+              doc="initial 1-sigma flight-path angle (default: the entry-state model's; Pathfinder Table 1)"),
+        Param("p0_sigma_azimuth_deg", "float", None, unit="deg", min=0,
+              doc="initial 1-sigma azimuth (default: the entry-state model's; Pathfinder Table 1)"),
+        Param("p0_frame", "str", None, choices=("inertial", "relative", None),
+              doc="frame of the speed/fpa/azimuth sigmas (default: the entry state's velocity frame)"),
         Param("rtol", "float", 1e-10, unit="1", min=0, min_exclusive=True, doc="integrator relative tolerance"),
     )
 
 
 def _flight_model_params():
-    from edlpipe.stages.nominal import NOMINAL_TRAJECTORY
-
     return tuple(p for p in NOMINAL_TRAJECTORY.params if p.name in _FM_PARAM_NAMES)
 
 

@@ -21,20 +21,16 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from edlpipe.errors import DataError
 from edlpipe import Input, Param, Stage, hookimpl
 from edlpipe.science import atmosphere as atm
 from edlpipe.science.dynamics3dof import heading_to_azimuth, state_to_cartesian
 from edlpipe.science.flight_model import FlightModel, FlightSegment, Parachute, TabulatedAtmosphere
-from edlpipe.science.planet import OMEGA_MARS_RAD_S, R_LANDING_SITE_PATHFINDER_M
+from edlpipe.science.planet import OMEGA_MARS_RAD_S
 
-__all__ = ["PATHFINDER_SEGMENTS", "FLIGHT_MODEL_PARAMS", "flight_model_from_params", "trajectory_frame",
+__all__ = ["FLIGHT_MODEL_PARAMS", "flight_model_from_params", "trajectory_frame",
            "profile_inputs", "aero_coefficient"]
 
-PATHFINDER_SEGMENTS = [  # Christian Table 3 (reference area: PDS 5.526 m^2, Withers 6.2)
-    {"start_s": 0.0, "end_s": 172.2, "mass_kg": 585.3, "ref_area_m2": 5.526, "aero": "capsule"},
-    {"start_s": 172.2, "end_s": 192.1, "mass_kg": 585.3, "ref_area_m2": 5.526, "aero": "capsule+parachute"},
-    {"start_s": 192.1, "end_s": 297.0, "mass_kg": 520.9, "ref_area_m2": 5.526, "aero": "capsule+parachute"},
-]
 _AERO_KINDS = ("capsule", "capsule+parachute", "parachute")
 
 
@@ -134,6 +130,9 @@ def _run_nominal_atmosphere(inputs, params, ctx):
     h_join = float(h[-1]) if params.alt_cut_m is None else float(params.alt_cut_m)
     h_join = max(h_join, float(h.min()))
     if params.mode == "surface_anchor":
+        if params.surface_density_kg_m3 is None:
+            raise DataError("nominal_atmosphere: mode 'surface_anchor' needs surface_density_kg_m3 (a measured "
+                            "surface density); set it, or use mode = 'fit_bottom'")
         seg = atm.exponential_surface_anchor(h, prof.rho_kg_m3, h_join, params.surface_density_kg_m3,
                                              params.surface_alt_m, params.join_window_m)
     else:
@@ -166,9 +165,9 @@ def _run_nominal_atmosphere(inputs, params, ctx):
 _COMMON = (
     Param("aero", "model:aero", doc="capsule aerodynamics: C_A(alpha, Mach) (Table 4)"),
     Param("gravity", "model:gravity", doc="gravity for the hydrostatic integral"),
-    Param("mass_kg", "float", 585.3, unit="kg", min=0, min_exclusive=True, doc="entry mass (Christian V)"),
-    Param("ref_area_m2", "float", 5.526, unit="m^2", min=0, min_exclusive=True,
-          doc="aerodynamic reference area (PDS, Withers 6.2)"),
+    Param("mass_kg", "float", unit="kg", min=0, min_exclusive=True, doc="entry mass (Pathfinder 585.3, Christian V)"),
+    Param("ref_area_m2", "float", unit="m^2", min=0, min_exclusive=True,
+          doc="aerodynamic reference area (Pathfinder 5.526, Withers 6.2)"),
     Param("accel_column", "str", "a_z_m_s2", doc="axial deceleration column of the accel input"),
     Param("alpha_deg", "float", 0.0, unit="deg", doc="total angle of attack when no attitude input is wired"),
     Param("min_accel_m_s2", "float", 0.005, unit="m/s^2", min=0,
@@ -179,8 +178,8 @@ _COMMON = (
     Param("top_span_m", "float", 10e3, unit="m", min=0, min_exclusive=True,
           doc="top layer of the scale-height fit for the boundary condition (Withers 6.2)"),
     Param("rarefied", "bool", True, doc="pass the Knudsen number to the aero model (rarefied bridge)"),
-    Param("landing_radius_m", "float", R_LANDING_SITE_PATHFINDER_M, unit="m", min=0, min_exclusive=True,
-          doc="radius of zero altitude"),
+    Param("landing_radius_m", "float", unit="m", min=0, min_exclusive=True,
+          doc="radius of zero altitude (Pathfinder 3389715, Withers 4.2)"),
 )
 
 NOMINAL_ATMOSPHERE = Stage(
@@ -193,10 +192,11 @@ NOMINAL_ATMOSPHERE = Stage(
     params=_COMMON + (
         Param("mode", "str", "surface_anchor", choices=("surface_anchor", "fit_bottom"),
               doc="exponential segment: through the surface density, or H fitted to the profile's bottom"),
-        Param("surface_density_kg_m3", "float", 0.0176, unit="kg/m^3", min=0, min_exclusive=True,
-              doc="measured surface density (Pathfinder 0.0176, Christian V.D)"),
+        Param("surface_density_kg_m3", "float", None, unit="kg/m^3", min=0, min_exclusive=True,
+              doc="measured surface density, for mode surface_anchor (Pathfinder 0.0176, Christian V.D)"),
         Param("surface_alt_m", "float", 0.0, unit="m", doc="altitude of the surface density measurement"),
-        Param("t_cut_s", "float", 171.0, unit="s", doc="end of the usable deceleration profile (Christian V.E)"),
+        Param("t_cut_s", "float", unit="s",
+              doc="end of the usable deceleration profile (Pathfinder 171, Christian V.E)"),
         Param("alt_cut_m", "float", None, unit="m", doc="altitude cut, applied as well as t_cut_s"),
         Param("fit_span_m", "float", 10e3, unit="m", min=0, min_exclusive=True,
               doc="fit_bottom: thickness of the bottom layer used for H"),
@@ -234,17 +234,19 @@ def _segments(spec, aero, parachute_needed_ok=True):
 FLIGHT_MODEL_PARAMS = (
     Param("gravity", "model:gravity", doc="radial gravity (Christian Eq. 27: spherical)"),
     Param("aero", "model:aero", doc="capsule aerodynamics (Table 4)"),
-    Param("segments", "list", PATHFINDER_SEGMENTS,
-          doc="flight segments: tables with start_s, end_s, mass_kg, ref_area_m2, aero (Table 3)"),
-    Param("cd0", "float", 0.41, unit="1", min=0, doc="parachute C_D0 (0.41 Desai et al., 0.50 Spencer et al.)"),
-    Param("parachute_area_m2", "float", 127.6, unit="m^2", min=0, doc="parachute nominal area (Table 6)"),
-    Param("inflation_start_s", "float", 172.2, unit="s", doc="t_SI, Eq. 32 (Table 2)"),
-    Param("full_inflation_s", "float", 172.7, unit="s", doc="t_FI, Eq. 32 (Table 2)"),
+    Param("segments", "list",
+          doc="flight segments: tables with start_s, end_s, mass_kg, ref_area_m2, aero (Pathfinder: Table 3)"),
+    Param("cd0", "float", None, unit="1", min=0,
+          doc="parachute C_D0 (Pathfinder: 0.41 Desai et al., 0.50 Spencer et al.)"),
+    Param("parachute_area_m2", "float", None, unit="m^2", min=0,
+          doc="parachute nominal area (Pathfinder 127.6, Table 6)"),
+    Param("inflation_start_s", "float", None, unit="s", doc="t_SI, Eq. 32 (Pathfinder 172.2, Table 2)"),
+    Param("full_inflation_s", "float", None, unit="s", doc="t_FI, Eq. 32 (Pathfinder 172.7, Table 2)"),
     Param("inflation_exponent", "float", 2.0, unit="1", min=0, min_exclusive=True, doc="n of Eq. 32"),
     Param("alpha_deg", "float", 0.0, unit="deg", doc="total angle of attack without an attitude input"),
     Param("omega_rad_s", "float", OMEGA_MARS_RAD_S, unit="rad/s", min=0, doc="Mars rotation rate"),
-    Param("landing_radius_m", "float", R_LANDING_SITE_PATHFINDER_M, unit="m", min=0, min_exclusive=True,
-          doc="radius of zero altitude (spherical planet)"),
+    Param("landing_radius_m", "float", unit="m", min=0, min_exclusive=True,
+          doc="radius of zero altitude, spherical planet (Pathfinder 3389715, Withers 4.2)"),
 )
 """Parameters that define the flight model; shared with stages that propagate it (``ekf``)."""
 
@@ -256,15 +258,21 @@ def flight_model_from_params(inputs, params) -> FlightModel:
     at = inputs["atmosphere"]
     sound = at["sound_speed_m_s"].to_numpy(float) if "sound_speed_m_s" in at.columns else None
     atmos = TabulatedAtmosphere(at["alt_m"].to_numpy(float), at["rho_kg_m3"].to_numpy(float), sound)
-    chute = Parachute(params.cd0, params.parachute_area_m2, params.inflation_start_s, params.full_inflation_s,
-                      params.inflation_exponent)
+    segments = _segments(params.segments, params.aero)
+    chute_params = {k: params[k] for k in ("cd0", "parachute_area_m2", "inflation_start_s", "full_inflation_s")}
+    chute = None
+    if any(seg.parachute for seg in segments):
+        missing = [k for k, v in chute_params.items() if v is None]
+        if missing:
+            raise DataError(f"segments use the parachute; set {', '.join(missing)} (Christian Eq. 32)")
+        chute = Parachute(*chute_params.values(), params.inflation_exponent)
     alpha = np.radians(params.alpha_deg)
     att = inputs.get("attitude")
     if att is not None and "alpha_total_rad" in att.columns:
         ta, aa = att["t_s"].to_numpy(float), att["alpha_total_rad"].to_numpy(float)
         alpha = lambda t: np.interp(t, ta, aa)  # noqa: E731 - a time history of the total angle of attack
-    return FlightModel(_segments(params.segments, params.aero), atmos, params.gravity, params.omega_rad_s,
-                       params.landing_radius_m, parachute=chute, alpha_rad=alpha)
+    return FlightModel(segments, atmos, params.gravity, params.omega_rad_s, params.landing_radius_m,
+                       parachute=chute, alpha_rad=alpha)
 
 
 def _run_nominal_trajectory(inputs, params, ctx):

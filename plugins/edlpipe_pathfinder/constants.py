@@ -25,6 +25,8 @@ __all__ = [
     "MORTAR_FIRE_FROM_ENTRY_S",
     "WITHERS_HEAD_ON_LANDING",
     "PDS_LANDED_POSITION",
+    "FLIGHT_SEGMENTS",
+    "STAGE_CONSTANTS",
 ]
 
 ENTRY_EPOCH_UTC = "1997-07-04T16:51:50.482"  # Christian Table 1, Withers Sect. 4.2: entry interface
@@ -70,3 +72,24 @@ MORTAR_FIRE_FROM_ENTRY_S = 171.4  # Christian Table 2
 # Withers Sect. 4.4: head-on reconstruction from the engineering state, through the parachute phase, at landing.
 WITHERS_HEAD_ON_LANDING = {"alt_m": -502.7, "lat_deg": 19.054, "lon_deg": 326.445}
 PDS_LANDED_POSITION = {"alt_m": 0.0, "lat_deg": 19.09, "lon_deg": 326.48}  # Withers Sect. 4.4
+
+# Flight segments, Christian Table 3 (reference area: the PDS value 5.526 m^2, Withers Sect. 6.2).
+FLIGHT_SEGMENTS = [
+    {"start_s": 0.0, "end_s": 172.2, "mass_kg": 585.3, "ref_area_m2": 5.526, "aero": "capsule"},
+    {"start_s": 172.2, "end_s": 192.1, "mass_kg": 585.3, "ref_area_m2": 5.526, "aero": "capsule+parachute"},
+    {"start_s": 192.1, "end_s": 297.0, "mass_kg": 520.9, "ref_area_m2": 5.526, "aero": "capsule+parachute"},
+]
+
+# The mission values the common stages take as parameters; pipelines/pathfinder.toml sets the same values in its
+# [constants] table (a test checks they agree).
+STAGE_CONSTANTS = {
+    "landing_radius_m": R_LANDING_SITE_PATHFINDER_M,
+    "mass_kg": 585.3,  # entry mass (Christian V)
+    "ref_area_m2": 5.526,  # PDS reference area (Withers 6.2)
+    "t_cut_s": 171.0,  # end of the usable deceleration profile, parachute events after (Christian V.D-E)
+    "surface_density_kg_m3": 0.0176,  # measured after landing (Christian V.D)
+    "segments": FLIGHT_SEGMENTS,
+    "parachute_area_m2": 127.6,  # Christian Table 6
+    "inflation_start_s": 172.2,  # Christian Table 2
+    "full_inflation_s": 172.7,  # Christian Table 2
+}

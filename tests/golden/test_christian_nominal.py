@@ -25,6 +25,7 @@ import pytest
 from edlpipe import make_plugin_manager
 from edlpipe.runner import collect_registry
 from edlpipe.testing import call_stage
+from edlpipe_pathfinder.constants import STAGE_CONSTANTS
 
 H_PUBLISHED_M = 13787.0  # Christian V.D
 RHO_SURFACE_KG_M3 = 0.0176  # Christian V.D
@@ -52,7 +53,9 @@ def chain():
                           {"entry_state": "pathfinder_engineering", "gravity": "mars_central",
                            "landing_radius_m": 3389715.0}, models=models)["trajectory"]
         params = {"aero": "pathfinder_table4", "gravity": "mars_central", "mode": "surface_anchor",
-                  "surface_density_kg_m3": RHO_SURFACE_KG_M3, "t_cut_s": T_JOIN_S}
+                  "surface_density_kg_m3": RHO_SURFACE_KG_M3, "t_cut_s": T_JOIN_S,
+                  "mass_kg": STAGE_CONSTANTS["mass_kg"], "ref_area_m2": STAGE_CONSTANTS["ref_area_m2"],
+                  "landing_radius_m": STAGE_CONSTANTS["landing_radius_m"]}
         params.update(kw)
         atm = call_stage(stages["nominal_atmosphere"], {"accel": filt, "trajectory": traj}, params,
                          models=models)["atmosphere"]
@@ -101,7 +104,10 @@ def test_nominal_pulse_matches_measured(chain):
     filt, _, atm = run()
     nom = call_stage(stages["nominal_trajectory"], {"atmosphere": atm},
                      {"entry_state": "pathfinder_engineering", "gravity": "mars_central", "aero": "pathfinder_table4",
-                      "t_end_s": T_JOIN_S, "output_rate_hz": 4.0}, models=models)["trajectory"]
+                      "t_end_s": T_JOIN_S, "output_rate_hz": 4.0,
+                      **{k: STAGE_CONSTANTS[k] for k in ("segments", "landing_radius_m", "parachute_area_m2",
+                                                         "inflation_start_s", "full_inflation_s")},
+                      "cd0": 0.41}, models=models)["trajectory"]
     t = filt["t_s"].to_numpy()
     a = filt["a_z_m_s2"].to_numpy()
     sel = (t <= T_JOIN_S) & (a > 1.0)

@@ -36,7 +36,8 @@ def truth():
 def _run(truth, ctx=None, inputs=None, **kw):
     accel, traj = truth
     params = {"aero": truth_mod.MachAero(), "gravity": truth_mod.GRAV, "molecular_mass": "constant",
-              "t_cut_s": 130.0, "rarefied": False, "min_accel_m_s2": 0.05}
+              "t_cut_s": 130.0, "rarefied": False, "min_accel_m_s2": 0.05, "mass_kg": truth_mod.MASS,
+              "ref_area_m2": truth_mod.AREA}
     params.update(kw)
     ins = {"accel": accel, "trajectory": traj}
     ins.update(inputs or {})

@@ -17,6 +17,7 @@ from edlpipe.science.gravity import CentralGravity
 from edlpipe.stages import kalman as sk
 from edlpipe.stages import nominal as sn
 from edlpipe.testing import FakeContext, call_stage
+from edlpipe_pathfinder.constants import STAGE_CONSTANTS
 
 EKF = sk.edlpipe_register_stages()[0]
 
@@ -31,7 +32,9 @@ def case():
     h = np.linspace(-5e3, 200e3, 821)
     atmosphere = pd.DataFrame({"alt_m": h, "rho_kg_m3": 0.0176 * np.exp(-h / 11.0e3), "source": 0})
     entry = es_plugin.engineering(sn.OMEGA_MARS_RAD_S, 0.0, 0.0)
-    common = dict(entry_state=entry, gravity=CentralGravity(), aero=ConstantAero(), cd0=0.5)
+    flight = {k: STAGE_CONSTANTS[k] for k in ("segments", "landing_radius_m", "parachute_area_m2",
+                                               "inflation_start_s", "full_inflation_s")}
+    common = dict(entry_state=entry, gravity=CentralGravity(), aero=ConstantAero(), cd0=0.5, **flight)
     nominal = call_stage(sn.NOMINAL_TRAJECTORY, {"atmosphere": atmosphere}, dict(common, output_rate_hz=0.5))[
         "trajectory"]
     rng = np.random.default_rng(5)

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from edlpipe.science import atmosphere as atm
-from edlpipe.stages.nominal import NOMINAL_ATMOSPHERE, NOMINAL_TRAJECTORY, PATHFINDER_SEGMENTS
+from edlpipe.stages.nominal import NOMINAL_ATMOSPHERE, NOMINAL_TRAJECTORY
+from edlpipe_pathfinder.constants import FLIGHT_SEGMENTS
 from edlpipe.testing import call_stage
 
 _spec = importlib.util.spec_from_file_location("_entry_truth", Path(__file__).with_name("_entry_truth.py"))
@@ -32,7 +33,8 @@ def truth():
 def _nominal(truth, **kw):
     accel, traj, _ = truth
     params = {"aero": MachAero(), "gravity": GRAV, "molecular_mass": "constant", "t_cut_s": 130.0,
-              "landing_radius_m": R_S, "rarefied": False, "min_accel_m_s2": 0.05}
+              "landing_radius_m": R_S, "rarefied": False, "min_accel_m_s2": 0.05, "mass_kg": truth_mod.MASS,
+              "ref_area_m2": truth_mod.AREA, "surface_density_kg_m3": RHO_S}
     params.update(kw)
     return call_stage(NOMINAL_ATMOSPHERE, {"accel": accel, "trajectory": traj}, params)["atmosphere"]
 
@@ -95,8 +97,8 @@ def test_nominal_trajectory_reproduces_the_pulse(truth):
     assert np.all(out["fpa_rel_deg"] < 0)  # datasets: negative down
 
 
-def test_pathfinder_default_segments_are_table3():
-    assert [(s["start_s"], s["end_s"], s["mass_kg"], s["aero"]) for s in PATHFINDER_SEGMENTS] == [
+def test_pathfinder_segments_are_table3():
+    assert [(s["start_s"], s["end_s"], s["mass_kg"], s["aero"]) for s in FLIGHT_SEGMENTS] == [
         (0.0, 172.2, 585.3, "capsule"), (172.2, 192.1, 585.3, "capsule+parachute"),
         (192.1, 297.0, 520.9, "capsule+parachute")]
 
@@ -112,14 +114,16 @@ def test_bad_segments_are_rejected(truth, segments, message):
     at = _nominal(truth)
     with pytest.raises(ValueError, match=message):
         call_stage(NOMINAL_TRAJECTORY, {"atmosphere": at}, {"entry_state": EntryState(), "gravity": GRAV,
-                                                            "aero": MachAero(), "segments": segments})
+                                                            "aero": MachAero(), "segments": segments,
+                                                            "landing_radius_m": R_S})
 
 
 def test_too_few_samples_is_an_error(truth):
     accel, traj, _ = truth
     with pytest.raises(ValueError, match="fewer than 10"):
         call_stage(NOMINAL_ATMOSPHERE, {"accel": accel, "trajectory": traj},
-                   {"aero": MachAero(), "gravity": GRAV, "min_accel_m_s2": 1e6})
+                   {"aero": MachAero(), "gravity": GRAV, "min_accel_m_s2": 1e6, "t_cut_s": 130.0,
+                    "landing_radius_m": R_S, "mass_kg": truth_mod.MASS, "ref_area_m2": truth_mod.AREA})
 
 
 def test_inputs_not_mutated(truth):
