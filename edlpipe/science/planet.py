@@ -24,7 +24,6 @@ __all__ = [
     "J2_MARS_GMM1",
     "SIDEREAL_DAY_MARS_S",
     "OMEGA_MARS_RAD_S",
-    "R_LANDING_SITE_PATHFINDER_M",
 ]
 
 GM_MARS_GMM1_M3_S2 = 4.282828e13  # Withers et al. 2003 Eq. 17a (GMM-1)
@@ -33,4 +32,3 @@ C20_MARS_GMM1 = -8.75977e-4  # Withers et al. 2003 Eq. 17c, fully normalised (Ka
 J2_MARS_GMM1 = -math.sqrt(5.0) * C20_MARS_GMM1  # unnormalised J2 = -sqrt(5) C20 = 1.958744e-3
 SIDEREAL_DAY_MARS_S = 24.6229 * 3600.0  # Withers et al. 2003 Sect. 4.2 (Lodders and Fegley 1998), 24.6229 h
 OMEGA_MARS_RAD_S = 2.0 * math.pi / SIDEREAL_DAY_MARS_S  # 7.088218e-5 rad/s, from the sidereal day
-R_LANDING_SITE_PATHFINDER_M = 3389.715e3  # Withers et al. 2003 Sect. 4.2: radius of the landing site (altitude 0)

@@ -29,9 +29,6 @@ from edlpipe.stages.nominal import aero_coefficient, profile_inputs
 
 __all__ = ["RECONSTRUCT_ATMOSPHERE"]
 
-G_LAB_M_S2 = 9.795  # ASI/MET lab value of 1 g (Christian V.A)
-ACCEL_SIGMA_M_S2 = 1500e-6 * G_LAB_M_S2  # QA-3000, 1,500 micro-g rms (Christian Table 5)
-
 
 def _run(inputs, params, ctx):
     """Atmosphere (density, pressure, temperature, Mach, dynamic pressure, 1-sigma) along the trajectory."""
@@ -125,8 +122,8 @@ RECONSTRUCT_ATMOSPHERE = Stage(
         Param("mass_kg", "float", unit="kg", min=0, min_exclusive=True,
               doc="vehicle mass above the cut (Pathfinder 585.3)"),
         Param("ref_area_m2", "float", unit="m^2", min=0, min_exclusive=True, doc="reference area (Pathfinder 5.526)"),
-        Param("accel_sigma_m_s2", "float", ACCEL_SIGMA_M_S2, unit="m/s^2", min=0,
-              doc="accelerometer noise per sample (Christian Table 5: 1,500 micro-g)"),
+        Param("accel_sigma_m_s2", "float", unit="m/s^2", min=0,
+              doc="accelerometer noise per sample (Pathfinder: 1,500 micro-g = 0.0147 m/s^2, Christian Table 5)"),
         Param("aero_sigma_fraction", "float", 0.0, unit="1", min=0, doc="fractional 1-sigma aerodynamic bias"),
         Param("accel_column", "str", "a_z_m_s2", doc="axial deceleration column"),
         Param("alpha_deg", "float", 0.0, unit="deg", doc="total angle of attack without an attitude input"),

@@ -12,7 +12,6 @@ Table 2 (events).
 
 from __future__ import annotations
 
-from edlpipe.science.planet import R_LANDING_SITE_PATHFINDER_M
 
 __all__ = [
     "ENTRY_EPOCH_UTC",
@@ -28,6 +27,8 @@ __all__ = [
     "FLIGHT_SEGMENTS",
     "STAGE_CONSTANTS",
 ]
+
+R_LANDING_SITE_PATHFINDER_M = 3389.715e3  # Withers et al. 2003 Sect. 4.2: radius of the landing site (altitude 0)
 
 ENTRY_EPOCH_UTC = "1997-07-04T16:51:50.482"  # Christian Table 1, Withers Sect. 4.2: entry interface
 PDS_EPOCH_UTC = "1997-07-04T16:51:12.28"  # Withers Sect. 4.2: epoch of the PDS entry state
@@ -92,4 +93,5 @@ STAGE_CONSTANTS = {
     "parachute_area_m2": 127.6,  # Christian Table 6
     "inflation_start_s": 172.2,  # Christian Table 2
     "full_inflation_s": 172.7,  # Christian Table 2
+    "accel_sigma_m_s2": 0.01469,  # ASI/MET QA-3000: 1,500 micro-g rms, 1 g = 9.795 m/s^2 (Christian Table 5, V.A)
 }

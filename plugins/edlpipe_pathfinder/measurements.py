@@ -35,7 +35,7 @@ import pandas as pd
 from edlpipe import ModelSpec, Param, hookimpl
 from edlpipe.science import flags as F
 from edlpipe.science.measurements import AxialAcceleration, RadarAltimeter
-from edlpipe.science.planet import R_LANDING_SITE_PATHFINDER_M
+from edlpipe_pathfinder.constants import R_LANDING_SITE_PATHFINDER_M
 
 __all__ = [
     "G_ASIMET_LAB_M_S2",

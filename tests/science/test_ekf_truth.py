@@ -20,6 +20,7 @@ from edlpipe.science import planet
 from edlpipe.science.flight_model import FlightModel, FlightSegment, Parachute, TabulatedAtmosphere
 from edlpipe.science.gravity import CentralGravity
 from edlpipe.science.measurements import AxialAcceleration, RadarAltimeter
+from edlpipe_pathfinder.constants import R_LANDING_SITE_PATHFINDER_M
 
 # Christian et al. Table 1 (entry state, 1-sigma) and Table 5 / sect. V.F (instrument noise)
 R0_M, LAT0_DEG, LON0_DEG = 3522.2e3, 22.6303, 337.9976
@@ -49,7 +50,7 @@ def pathfinder_like_model():
     aero = ConstantAero()
     segs = [FlightSegment(0.0, 172.2, 585.3, 5.526, aero), FlightSegment(172.2, 192.1, 585.3, 5.526, aero, True),
             FlightSegment(192.1, T_END, 520.9, 5.526, aero, True)]
-    return FlightModel(segs, atm, CentralGravity(), planet.OMEGA_MARS_RAD_S, planet.R_LANDING_SITE_PATHFINDER_M,
+    return FlightModel(segs, atm, CentralGravity(), planet.OMEGA_MARS_RAD_S, R_LANDING_SITE_PATHFINDER_M,
                        parachute=chute, mach_for_aero=20.0)
 
 

@@ -19,6 +19,7 @@ from edlpipe.science import planet
 from edlpipe.science.flight_model import FlightModel, FlightSegment, Parachute, TabulatedAtmosphere
 from edlpipe.science.gravity import CentralGravity
 from edlpipe.science.rk import integrate_embedded
+from edlpipe_pathfinder.constants import R_LANDING_SITE_PATHFINDER_M
 
 ATOL = (1e-4, 1e-12, 1e-12, 1e-7, 1e-11, 1e-11)  # m, rad, rad, m/s, rad, rad (the ekf stage's)
 # Christian Table 1 entry state, already in the relative frame to the printed precision for this purpose
@@ -59,7 +60,7 @@ def flight_model():
     aero = pathfinder_table4()
     segs = [FlightSegment(0.0, 172.2, 585.3, 5.526, aero), FlightSegment(172.2, 192.1, 585.3, 5.526, aero, True),
             FlightSegment(192.1, 297.0, 520.9, 5.526, aero, True)]
-    return FlightModel(segs, atm, CentralGravity(), planet.OMEGA_MARS_RAD_S, planet.R_LANDING_SITE_PATHFINDER_M,
+    return FlightModel(segs, atm, CentralGravity(), planet.OMEGA_MARS_RAD_S, R_LANDING_SITE_PATHFINDER_M,
                        parachute=Parachute(0.5, 127.6, 172.2, 172.7, 2.0), alpha_rad=lambda t: 0.02 + 0.0 * t)
 
 

@@ -37,7 +37,7 @@ def _run(truth, ctx=None, inputs=None, **kw):
     accel, traj = truth
     params = {"aero": truth_mod.MachAero(), "gravity": truth_mod.GRAV, "molecular_mass": "constant",
               "t_cut_s": 130.0, "rarefied": False, "min_accel_m_s2": 0.05, "mass_kg": truth_mod.MASS,
-              "ref_area_m2": truth_mod.AREA}
+              "ref_area_m2": truth_mod.AREA, "accel_sigma_m_s2": 1500e-6 * 9.795}
     params.update(kw)
     ins = {"accel": accel, "trajectory": traj}
     ins.update(inputs or {})
