@@ -171,3 +171,18 @@ def test_dask_default_local_cluster_two_processes():
     remote = S.run_monte_carlo(MODEL, DISTS, n, 7, OUTS, chunk_size=1024, keep_samples=n, executor="dask",
                                n_workers=2)
     _same(local, remote)
+
+
+@pytest.mark.slow
+def test_ten_million_samples_in_bounded_memory():
+    """Issue requirement: 10^7 samples run chunked in bounded memory. Holding every sample's 11 inputs and two
+    outputs as float64 would take ~1 GiB; the chunked run must stay far below that (tracemalloc peak)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    r = S.run_monte_carlo(MODEL, DISTS, 10_000_000, 19970704, OUTS, chunk_size=262_144)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < 256 * 2**20
+    # the large run agrees with Christian Table 7 (quasi-steady mean 0.4108) to well inside the issue's 0.002
+    assert abs(r.mean["cd_quasi_steady"] - 0.4108) < 0.002
