@@ -55,6 +55,11 @@ def summary(request):
     return out["parachute_cd_summary"].set_index("case")
 
 
+def test_pipeline_uses_the_documented_table6():
+    pipeline = tomllib.loads((REPO / "pipelines" / "pathfinder.toml").read_text())
+    assert pipeline["stages"]["parachute_cd"]["distributions"] == INPUTS
+
+
 def test_doc_inputs_are_table6():
     with open(REPO / "data" / "pathfinder" / "parachute_mc_inputs_table6.csv") as fh:
         rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))

@@ -6,6 +6,8 @@ and (marked ``dask``) equality of the dask executor with the local one on a smal
 """
 
 import functools
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,21 +16,9 @@ from scipy import stats
 from edlpipe import sampling as S
 from edlpipe.science import parachute as pc
 
-TABLE = {
-    "m_kg": {"mean": 520.9, "distribution": "fixed"},
-    "g_m_s2": {"mean": 3.7245, "distribution": "fixed"},
-    "A_bs_m2": {"mean": 5.39, "distribution": "fixed"},
-    "A_lan_m2": {"mean": 1.76, "distribution": "fixed"},
-    "A_par_m2": {"mean": 127.6, "distribution": "gaussian", "sigma": 5.0, "sigma_kind": "3sigma",
-                 "width_unit": "percent"},
-    "vol_m3": {"mean": 135.0, "distribution": "uniform", "half_width": 20.0, "width_unit": "percent"},
-    "C_D_bs": {"mean": 1.33, "distribution": "uniform", "half_width": 5.0, "width_unit": "percent"},
-    "C_D_lan": {"mean": 1.072, "distribution": "uniform", "half_width": 5.0, "width_unit": "percent"},
-    "T_k": {"mean": 221.0, "distribution": "uniform", "half_width": 9.0, "width_unit": "absolute"},
-    "p_surface_pa": {"mean": 676.0, "distribution": "uniform", "half_width": 15.0, "width_unit": "absolute"},
-    "v_m_s": {"mean": 65.5, "distribution": "gaussian", "sigma": 1.8, "sigma_kind": "3sigma",
-              "width_unit": "absolute"},
-}
+# Christian Table 6 as the shipped pipeline spells it (tests/golden/test_christian_parachute.py checks it)
+TABLE = tomllib.loads((Path(__file__).resolve().parents[2] / "pipelines" / "pathfinder.toml")
+                  .read_text())["stages"]["parachute_cd"]["distributions"]
 DISTS = S.parse_distributions(TABLE)
 MODEL = functools.partial(pc.cd_estimates, h_eval_m=1000.0, decel_m_s2=0.24)
 OUTS = ["cd_quasi_steady", "cd_with_deceleration"]

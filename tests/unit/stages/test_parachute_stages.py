@@ -1,3 +1,4 @@
+import tomllib
 """Stage adapters fit_altimeter and parachute_cd_monte_carlo (edlpipe.stages.parachute) via call_stage, and the
 pathfinder_radar_altimeter reader."""
 
@@ -17,21 +18,9 @@ from edlpipe_pathfinder.altimeter import RadarAltimeterReader
 REPO = Path(__file__).resolve().parents[3]
 ALT_8HZ = REPO / "data" / "pathfinder" / "radar_altimeter_8hz.csv"
 ALT_1HZ = REPO / "data" / "pathfinder" / "radar_altimeter_1hz.csv"
-INPUTS = {
-    "m_kg": {"mean": 520.9, "distribution": "fixed"},
-    "g_m_s2": {"mean": 3.7245, "distribution": "fixed"},
-    "A_bs_m2": {"mean": 5.39, "distribution": "fixed"},
-    "A_lan_m2": {"mean": 1.76, "distribution": "fixed"},
-    "A_par_m2": {"mean": 127.6, "distribution": "gaussian", "sigma": 5.0, "sigma_kind": "3sigma",
-                 "width_unit": "percent"},
-    "vol_m3": {"mean": 135.0, "distribution": "uniform", "half_width": 20.0, "width_unit": "percent"},
-    "C_D_bs": {"mean": 1.33, "distribution": "uniform", "half_width": 5.0, "width_unit": "percent"},
-    "C_D_lan": {"mean": 1.072, "distribution": "uniform", "half_width": 5.0, "width_unit": "percent"},
-    "T_k": {"mean": 221.0, "distribution": "uniform", "half_width": 9.0, "width_unit": "absolute"},
-    "p_surface_pa": {"mean": 676.0, "distribution": "uniform", "half_width": 15.0, "width_unit": "absolute"},
-    "v_m_s": {"mean": 65.5, "distribution": "gaussian", "sigma": 1.8, "sigma_kind": "3sigma",
-              "width_unit": "absolute"},
-}
+# Christian Table 6 as the shipped pipeline spells it (tests/golden/test_christian_parachute.py checks it)
+INPUTS = tomllib.loads((REPO / "pipelines" / "pathfinder.toml")
+                  .read_text())["stages"]["parachute_cd"]["distributions"]
 
 
 def _altimeter(path=ALT_8HZ) -> pd.DataFrame:
