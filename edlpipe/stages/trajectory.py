@@ -84,8 +84,10 @@ def integrate_trajectory(inputs, params, ctx):
     if t_end is not None and valid.size and t_end > valid[-1]:
         ctx.warn(f"t_end_s = {t_end:g} s is after the last valid sample ({valid[-1]:g} s); "
                  "integrating with gravity only after it")
-    if valid.size and t0 < valid[0] - 1e-9:
-        ctx.warn(f"entry state at t = {t0:g} s precedes the record ({valid[0]:g} s): gravity-only propagation")
+    gap = valid[0] - t0 if valid.size else 0.0
+    if gap > 1.0:  # a sample interval or so is normal; more means a gravity-only leg the user should know about
+        ctx.warn(f"entry state at t = {t0:g} s precedes the record ({valid[0]:g} s): gravity-only propagation "
+                 f"for {gap:.3g} s")
     tr = integrate_inertial(aero, t0, st["r_eci_m"], st["v_eci_m_s"], params.gravity, omega, t_end_s=t_end,
                             substeps=params.substeps, max_step_s=params.max_step_s,
                             r_stop_m=params.landing_radius_m if params.stop_at_surface else None)
