@@ -15,7 +15,6 @@ or refused (:class:`NonUniformSamplingError`); it is never filtered as if it wer
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal as _sps
 
 __all__ = [
     "NonUniformSamplingError",
@@ -141,7 +140,9 @@ def butter_sos(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
     nyq = 0.5 * fs_hz
     if not 0 < cutoff_hz < nyq:
         raise ValueError(f"cutoff_hz must be in (0, Nyquist = {nyq:g} Hz) for a {fs_hz:g} Hz record; got {cutoff_hz:g}")
-    return _sps.butter(order, cutoff_hz, btype="low", output="sos", fs=fs_hz)
+    from scipy import signal  # imported here: scipy.signal costs ~0.6 s, and every CLI call loads this module
+
+    return signal.butter(order, cutoff_hz, btype="low", output="sos", fs=fs_hz)
 
 
 def butter_magnitude(f_hz, order: int, cutoff_hz: float, fs_hz: float, zero_phase: bool = True) -> np.ndarray:
@@ -183,4 +184,6 @@ def lowpass_filtfilt(y, fs_hz: float, order: int = 2, cutoff_hz: float = 5.0) ->
     if not np.all(np.isfinite(y)):
         raise ValueError("lowpass_filtfilt: input contains NaN/inf; fill or drop those samples first")
     sos = butter_sos(order, cutoff_hz, fs_hz)
-    return _sps.sosfiltfilt(sos, y, axis=0)
+    from scipy import signal
+
+    return signal.sosfiltfilt(sos, y, axis=0)
