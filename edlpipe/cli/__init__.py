@@ -25,7 +25,7 @@ class _Group(click.Group):
                 click.echo(tb, err=True)
             for line in str(exc).splitlines() or [type(exc).__name__]:
                 click.echo(f"error: {line}", err=True)
-            if isinstance(exc, StageFailed) and not debug:
+            if isinstance(exc, StageFailed) and exc.exit_code == 1 and not debug:
                 click.echo("(run with edlpipe --debug ... for a traceback)", err=True)
             ctx.exit(exc.exit_code)
 

@@ -25,10 +25,11 @@ import numpy as np
 import pandas as pd
 
 from edlpipe import ModelSpec, Param, Stage, hookimpl
+from edlpipe.errors import DataError
 from edlpipe.science import flags as F
 from edlpipe.science.signal import low_rate_mask
 
-__all__ = ["G0_M_S2", "to_si", "TableReader", "read_table_file", "read_telemetry"]
+__all__ = ["G0_M_S2", "to_si", "TableReader", "read_table_file", "numeric_column", "read_telemetry"]
 
 G0_M_S2 = 9.80665
 """Standard gravity (CGPM 1901), m/s^2: the default value of "1 g" for files in g."""
@@ -57,12 +58,38 @@ def to_si(values, unit: str, g_m_s2: float = G0_M_S2) -> np.ndarray:
     raise ValueError(f"unknown unit {unit!r}; known: {', '.join(known)}")
 
 
-def read_table_file(path: Path, comment: str = "#") -> pd.DataFrame:
-    """Read a CSV (comment lines allowed) or Parquet file into a DataFrame (chosen by the suffix)."""
+def read_table_file(path: Path, comment: str = "#", *, required=(), what: str = "a telemetry table") -> pd.DataFrame:
+    """Read a CSV (comment lines allowed) or Parquet file into a DataFrame (chosen by the suffix).
+
+    Columns named in ``required`` must exist and hold finite-or-NaN numbers. Any problem raises
+    :class:`edlpipe.errors.DataError` with one line naming the file, the column (and row) and what was expected.
+    """
     path = Path(path)
-    if path.suffix.lower() in (".parquet", ".pq"):
-        return pd.read_parquet(path)
-    return pd.read_csv(path, comment=comment or None, skipinitialspace=True)
+    try:
+        if path.suffix.lower() in (".parquet", ".pq"):
+            raw = pd.read_parquet(path)
+        else:
+            raw = pd.read_csv(path, comment=comment or None, skipinitialspace=True)
+    except (ValueError, OSError, pd.errors.ParserError) as exc:  # EmptyDataError is a ValueError
+        raise DataError(f"{path}: cannot read {what}: {str(exc).splitlines()[0]}") from None
+    missing = [c for c in required if c not in raw.columns]
+    if missing:
+        raise DataError(f"{path}: not {what}: no column {missing[0]!r} (columns: {', '.join(map(str, raw.columns))})")
+    for col in required:
+        numeric_column(raw, col, path)
+    if len(raw) == 0:
+        raise DataError(f"{path}: {what} has no rows")
+    return raw
+
+
+def numeric_column(raw: pd.DataFrame, column: str, path: Path) -> np.ndarray:
+    """``raw[column]`` as float, or a DataError naming the file, column, first bad row and value."""
+    values = pd.to_numeric(raw[column], errors="coerce")
+    bad = values.isna() & raw[column].notna()
+    if bad.any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise DataError(f"{path}: column {column!r}, data row {i + 1}: expected a number, got {raw[column].iloc[i]!r}")
+    return values.to_numpy(dtype=float)
 
 
 class TableReader:
@@ -102,14 +129,14 @@ class TableReader:
         raw = read_table_file(path, self.comment)
         mapping = self.columns or {c: c for c in raw.columns if c in _AXES}
         if not mapping:
-            raise ValueError(f"{path}: no columns mapped and none named {', '.join(_AXES)}; give reader columns")
+            raise DataError(f"{path}: no columns mapped and none named {', '.join(_AXES)}; give reader columns")
         missing = [self.time_column] if self.time_column not in raw.columns else []
         for spec in mapping.values():
             src = spec if isinstance(spec, str) else spec.get("column")
             if src not in raw.columns:
                 missing.append(src)
         if missing:
-            raise ValueError(f"{path}: column(s) {missing} not found; file has {list(raw.columns)}")
+            raise DataError(f"{path}: column(s) {missing} not found; file has {list(raw.columns)}")
         out = {"t_file_s": to_si(raw[self.time_column].to_numpy(), self.time_unit)}
         for name, spec in mapping.items():
             src, unit = (spec, "m/s^2" if name.endswith("_m_s2") else "rad/s") if isinstance(spec, str) else (

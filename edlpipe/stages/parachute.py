@@ -28,6 +28,7 @@ import functools
 import numpy as np
 import pandas as pd
 
+from edlpipe.errors import DataError
 from edlpipe import Input, Param, Stage, hookimpl
 from edlpipe.sampling import parse_distributions, run_monte_carlo
 from edlpipe.science import parachute as pc
@@ -45,8 +46,11 @@ def _run_fit_altimeter(inputs, params, ctx):
     orders = [int(k) for k in params.orders]
     if not orders or any(k < 2 or k > _MAX_ORDER for k in orders):
         raise ValueError(f"orders must be integers 2..{_MAX_ORDER}; got {params.orders!r}")
-    fits = fit_at_height(df["t_s"].to_numpy(float), df["h_agl_m"].to_numpy(float), params.h_target_m, orders,
-                         params.half_window_s)
+    try:
+        fits = fit_at_height(df["t_s"].to_numpy(float), df["h_agl_m"].to_numpy(float), params.h_target_m, orders,
+                             params.half_window_s)
+    except ValueError as exc:  # the data do not cover the fit (no crossing, too few points): a data problem
+        raise DataError(f"altimeter input: {exc}") from None
     rows = []
     for f in fits:
         row = {

@@ -20,7 +20,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+
 from edlpipe import ModelSpec, hookimpl
+from edlpipe.stages.ingest import read_table_file
 from edlpipe.science import flags as F
 from edlpipe.science.signal import low_rate_mask
 
@@ -36,10 +38,8 @@ class AsimetReader:
     """Reader of the Pathfinder ASI/MET z-axis CSV (see module docstring)."""
 
     def read(self, path: Path) -> pd.DataFrame:
-        raw = pd.read_csv(path, comment="#")
-        for col in ("t_pds_s", "a_z_m_s2", "gain_switch_fill"):
-            if col not in raw.columns:
-                raise ValueError(f"{path}: not an ASI/MET accelerometer file (no column {col!r})")
+        raw = read_table_file(path, required=("t_pds_s", "a_z_m_s2", "gain_switch_fill"),
+                              what="an ASI/MET accelerometer file")
         t = raw["t_pds_s"].to_numpy(dtype=float)
         a = raw["a_z_m_s2"].to_numpy(dtype=float).copy()
         fill = raw["gain_switch_fill"].to_numpy() != 0

@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+
 from edlpipe import ModelSpec, hookimpl
+from edlpipe.stages.ingest import numeric_column, read_table_file
 
 __all__ = ["SIGMA_H_M", "SIGMA_HDOT_M_S", "RadarAltimeterReader"]
 
@@ -38,10 +40,9 @@ class RadarAltimeterReader:
         path = Path(path)
         with path.open() as fh:
             header = [line for line in (fh.readline() for _ in range(50)) if line.startswith("#")]
-        raw = pd.read_csv(path, comment="#")
-        for col in ("t_s", "h_agl_m"):
-            if col not in raw.columns:
-                raise ValueError(f"{path}: not a radar-altimeter file (no column {col!r}); has {list(raw.columns)}")
+        raw = read_table_file(path, required=("t_s", "h_agl_m"), what="a radar-altimeter file")
+        if "hdot_m_s" in raw.columns:
+            numeric_column(raw, "hdot_m_s", path)
         raw = raw.sort_values("t_s", kind="stable").reset_index(drop=True)
         out = {"t_file_s": raw["t_s"].to_numpy(dtype=float), "h_agl_m": raw["h_agl_m"].to_numpy(dtype=float)}
         if "hdot_m_s" in raw.columns:

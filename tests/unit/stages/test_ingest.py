@@ -105,3 +105,26 @@ def test_table_reader_missing_column_message(tmp_path):
 def test_table_reader_bad_unit_fails_at_build():
     with pytest.raises(ValueError, match="unknown unit"):
         TableReader(columns={"a_z_m_s2": {"column": "az", "unit": "gee"}})
+
+
+@pytest.mark.parametrize("reader_name, text, message", [
+    ("pathfinder_asimet", "t_pds_s,az,gain_switch_fill\n1,2,0\n", "no column 'a_z_m_s2'"),
+    ("pathfinder_asimet", "t_pds_s,a_z_m_s2,gain_switch_fill\n1,2,0\n2,abc,0\n",
+     "column 'a_z_m_s2', data row 2: expected a number, got 'abc'"),
+    ("pathfinder_asimet", "", "cannot read"),
+    ("pathfinder_asimet", "t_pds_s,a_z_m_s2,gain_switch_fill\n", "has no rows"),
+    ("pathfinder_radar_altimeter", "t_s,h\n1,2\n", "no column 'h_agl_m'"),
+    ("pathfinder_radar_altimeter", "t_s,h_agl_m,hdot_m_s\n1,2,x\n", "column 'hdot_m_s', data row 1"),
+])
+def test_malformed_files_give_one_line_data_errors(tmp_path, reader_name, text, message):
+    """Bad input names the file, the column and what was expected, as a DataError (exit code 2 in the CLI)."""
+    from edlpipe.errors import DataError
+    from edlpipe.plugins import make_plugin_manager
+    from edlpipe.runner import collect_registry
+
+    _, _, models = collect_registry(make_plugin_manager())
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(DataError) as info:
+        models.build("reader", reader_name).read(path)
+    assert message in str(info.value) and str(path) in str(info.value) and "\n" not in str(info.value)
