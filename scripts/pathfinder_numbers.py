@@ -116,9 +116,9 @@ def main(argv=None) -> int:
     fit = ds("altimeter_fit")
     for _, row in fit.iterrows():
         print(f"altimeter fit order {int(row['fit_order'])}: t = {row['t_eval_s']:.2f} s, "
-              f"v = {row['v_m_s']:.2f} +- {row['v_sigma_m_s']:.2f} m/s, "
-              f"d2h/dt2 = {row['decel_m_s2']:.4f} +- {row['decel_sigma_m_s2']:.4f} m/s^2, "
-              f"rms {row['residual_rms_m']:.3f} m")
+              f"v = {row['v_m_s']:.3f} +- {row['v_sigma_m_s']:.1e} m/s, "
+              f"d2h/dt2 = {row['decel_m_s2']:.5f} +- {row['decel_sigma_m_s2']:.1e} m/s^2, "
+              f"rms {row['residual_rms_m']:.1e} m")
     summ = ds("parachute_cd_summary")
     for _, row in summ.iterrows():
         print(f"{row['case']:>18}: mean {row['cd_mean']:.4f}, 3-sigma {row['cd_3sigma']:.4f}, "

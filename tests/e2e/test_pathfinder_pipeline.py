@@ -120,12 +120,14 @@ def test_parachute_monte_carlo(run):
     assert abs(q["cd_mean"] - CD_QUASI_STEADY_MEAN) < 0.002  # the tolerance
     assert abs(q["cd_3sigma"] / CD_QUASI_STEADY_3SIGMA - 1) < 0.08
     w = summ.loc["with_deceleration"]
-    fit = s.load_dataset("altimeter_fit").set_index("fit_order").loc[2]
-    # The pipeline takes d2h/dt2 from the fit to the reconstructed, noisy 8 Hz file; its 1-sigma (~0.009 m/s^2)
-    # moves the mean by dC_D/d(d2h/dt2) ~ 0.13 s^2/m times that: allow the 0.002 plus 3 of those.
-    dcd = (w["cd_mean"] - q["cd_mean"]) / fit["decel_m_s2"]
-    assert abs(w["cd_mean"] - CD_WITH_DECEL_MEAN) < 0.002 + 3 * dcd * fit["decel_sigma_m_s2"]
-    assert abs(fit["decel_m_s2"] - 0.240) < 3 * fit["decel_sigma_m_s2"]
+    assert abs(w["cd_mean"] - CD_WITH_DECEL_MEAN) < 0.002  # the tolerance
+    assert 100 * (w["cd_mean"] - q["cd_mean"]) / w["cd_mean"] == pytest.approx(7.0, abs=0.7)  # Table 8: 7.04 %
+    # the deceleration the stage used: the order-2 fit to the 8 Hz altimeter file, 0.240 +- 0.002 for every order
+    fits = s.load_dataset("altimeter_fit").set_index("fit_order")
+    for order in (2, 3, 4):
+        assert fits.loc[order, "decel_m_s2"] == pytest.approx(0.240, abs=0.002)
+    assert w["decel_m_s2"] == fits.loc[2, "decel_m_s2"]
+    assert fits.loc[2, "decel_m_s2"] == pytest.approx(2 * 0.11994, abs=3 * fits.loc[2, "decel_sigma_m_s2"])
 
 
 def test_report_figures_listed(run):

@@ -118,7 +118,9 @@ def test_fitted_deceleration_from_eq41_data(order):
 
 @pytest.mark.parametrize("order", [2, 3, 4])
 def test_fitted_deceleration_from_reconstructed_8hz_file(order):
-    """The 8 Hz file carries Table 5 noise (0.3 m); the fit must agree with Eq. 41 within its own 3-sigma."""
+    """The shipped 8 Hz file (Eq. 41 with the noise level Sec. VI.B's fits imply): 0.240 +- 0.002 m/s^2 for every
+    order (the issue), and within the fit's own 3-sigma of Eq. 41's second derivative."""
     data = RadarAltimeterReader().read(REPO / "data" / "pathfinder" / "radar_altimeter_8hz.csv")
     (fit,) = fit_at_height(data["t_file_s"], data["h_agl_m"], 1000.0, orders=(order,))
+    assert fit.decel_m_s2 == pytest.approx(DECEL_SEC_VIB_M_S2, abs=0.002)
     assert abs(fit.decel_m_s2 - D2H_EQ41_M_S2) < 3 * fit.decel_sigma_m_s2

@@ -29,7 +29,7 @@ def _altimeter(path=ALT_8HZ) -> pd.DataFrame:
 
 
 def test_reader_columns_and_meta():
-    for path, rate in ((ALT_8HZ, 8.0), (ALT_1HZ, 1.0)):
+    for path, rate, noise_m in ((ALT_8HZ, 8.0, 1e-4), (ALT_1HZ, 1.0, 0.3)):
         df = RadarAltimeterReader().read(path)
         assert list(df.columns) == ["t_file_s", "h_agl_m", "hdot_m_s", "flag", "source"]
         assert df["flag"].dtype == np.int64
@@ -37,7 +37,7 @@ def test_reader_columns_and_meta():
         assert df.attrs["meta"]["sample_rate_hz"] == pytest.approx(rate)
         assert df["t_file_s"].iloc[0] == 277.0 and df["t_file_s"].iloc[-1] == 298.0
         resid = df["h_agl_m"] - np.polyval([0.11994, -134.42, 29553.0], df["t_file_s"])
-        assert resid.std() == pytest.approx(0.3, rel=0.35)  # Table 5 noise
+        assert resid.std() == pytest.approx(noise_m, rel=0.35)  # Table 5 (1 Hz) / implied by Sec. VI.B (8 Hz)
 
 
 def test_reader_rejects_other_files(tmp_path):
