@@ -2,7 +2,8 @@
 
 Files ``data/pathfinder/radar_altimeter_1hz.csv`` (EKF rate) and ``radar_altimeter_8hz.csv`` (parachute analysis
 rate) are RECONSTRUCTED from the published quadratic fit to the flight heights (Christian, Verges & Braun,
-Eq. 41) with Table 5 noise by ``scripts/make_pathfinder_altimeter.py``; the flight samples are not available.
+Eq. 41) by ``scripts/make_pathfinder_altimeter.py`` (height noise: Table 5's 0.3 m at 1 Hz, 0.1 mm at 8 Hz, see
+``data/pathfinder/README.md``); the flight samples are not available.
 File columns: ``t_s`` (s after the engineering entry epoch), ``h_agl_m`` (height above ground, m), ``hdot_m_s``
 (dh/dt, m/s, negative while descending; derivative of Eq. 41 plus 1 m/s noise, not an independent measurement),
 ``flag`` (contract bitmask) and ``source`` (provenance label).
@@ -10,12 +11,14 @@ File columns: ``t_s`` (s after the engineering entry epoch), ``h_agl_m`` (height
 The reader follows the reader contract of ``read_telemetry`` (:mod:`edlpipe.stages.ingest`): it returns
 ``t_file_s`` (the file clock, which for these files already IS entry-relative, so use
 ``entry_epoch_offset_s = 0``), ``h_agl_m``, ``hdot_m_s`` (if present), ``flag`` (int64) and ``source``.
-``attrs["meta"]`` carries the sign convention, the 1-sigma noise from the header (Table 5: 0.3 m, 1 m/s) and
+``attrs["meta"]`` carries the sign convention, the 1-sigma height noise stated in the header (``sigma_h_m``; Table
+5's 0.3 m when the header states none), the altitude-rate noise (Table 5: 1 m/s) and
 ``reconstructed`` (True when the header says the file is reconstructed from Eq. 41).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +34,15 @@ SIGMA_H_M = 0.3
 """Altimeter altitude noise, 1-sigma, m (Christian, Verges & Braun, Table 5)."""
 SIGMA_HDOT_M_S = 1.0
 """Altimeter altitude-rate noise, 1-sigma, m/s (Christian, Verges & Braun, Table 5)."""
+
+
+def _header_sigma_h(header: list[str]) -> float:
+    """The height noise the generator wrote in the header ("h_agl_m + N(0, X m)"), else Table 5's value."""
+    for line in header:
+        m = re.search(r"h_agl_m \+ N\(0, ([0-9.eE+-]+) m\)", line)
+        if m:
+            return float(m.group(1))
+    return SIGMA_H_M
 
 
 class RadarAltimeterReader:
@@ -57,7 +69,7 @@ class RadarAltimeterReader:
             "time_origin": "file clock = seconds after the engineering entry epoch (use entry_epoch_offset_s = 0)",
             "instrument": "Mars Pathfinder radar altimeter (Honeywell HG8505DA)",
             "reconstructed": any("RECONSTRUCTED" in line for line in header),
-            "sigma_h_m": SIGMA_H_M,
+            "sigma_h_m": _header_sigma_h(header),
             "sigma_hdot_m_s": SIGMA_HDOT_M_S,
             "sample_rate_hz": float(1.0 / np.median(dt)) if dt.size else float("nan"),
         }
