@@ -34,6 +34,7 @@ def test_reader_columns_and_meta():
         assert list(df.columns) == ["t_file_s", "h_agl_m", "hdot_m_s", "flag", "source"]
         assert df["flag"].dtype == np.int64
         assert df.attrs["meta"]["reconstructed"] is True
+        assert df.attrs["meta"]["sigma_h_m"] == noise_m
         assert df.attrs["meta"]["sample_rate_hz"] == pytest.approx(rate)
         assert df["t_file_s"].iloc[0] == 277.0 and df["t_file_s"].iloc[-1] == 298.0
         resid = df["h_agl_m"] - np.polyval([0.11994, -134.42, 29553.0], df["t_file_s"])
