@@ -38,6 +38,7 @@ from edlpipe.errors import DataError
 from edlpipe import Input, Param, Stage, hookimpl
 from edlpipe.science import dynamics3dof as d3
 from edlpipe.science import kalman as kf
+from edlpipe.science.entry_state import SIGMA_KEYS
 from edlpipe.science.flight_model import DEFAULT_ATOL
 from edlpipe.stages.nominal import NOMINAL_TRAJECTORY, flight_model_from_params
 
@@ -215,8 +216,8 @@ _P0_PARAMS = ("p0_sigma_r_m", "p0_sigma_lat_deg", "p0_sigma_lon_deg", "p0_sigma_
 def _initial_sigmas(params, entry_state) -> np.ndarray:
     """1-sigma of (r, lat, lon, speed, fpa, azimuth) in SI/radians: the ``p0_sigma_*`` given, the rest from the
     entry-state model's published uncertainties (Pathfinder: Christian Table 1)."""
-    published = np.sqrt(np.diag(entry_state.published_covariance())) if hasattr(
-        entry_state, "published_covariance") else np.full(6, np.nan)
+    given = getattr(entry_state, "sigma", {}) or {}
+    published = np.array([float(given.get(k, np.nan)) for k in SIGMA_KEYS])
     sig = np.array([params[name] for name in _P0_PARAMS], dtype=float)  # None -> nan
     sig[[1, 2, 4, 5]] = np.radians(sig[[1, 2, 4, 5]])
     sig = np.where(np.isnan(sig), published, sig)

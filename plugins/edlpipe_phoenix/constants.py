@@ -1,0 +1,66 @@
+"""Mars Phoenix (2008) published EDL inputs (Karlgaard & Tynis 2019, NASA TM-2019-220282).
+
+Values as printed; SI, frames named. The "EMEJ2000" frame of these numbers has its z axis along Mars' spin axis (the
+MCMF quaternion is a rotation about z alone), so it is used as edlpipe's Mars-equatorial inertial frame with no
+Earth-to-Mars pole rotation on top.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "T0_SCLK_S",
+    "OD77_R_EMEJ2000_M",
+    "OD77_V_EMEJ2000_M_S",
+    "Q_EMEJ2000_TO_MCMF_T0",
+    "Q_EMEJ2000_TO_CRUISE_T0",
+    "DCM_IMU_TO_CRUISE",
+    "DCM_CRUISE_TO_BODY",
+    "R_IMU_CRUISE_M",
+    "LANDING_SITE",
+    "MASS_PROPERTIES",
+    "ENTRY_MASS_KG",
+    "REFERENCE_DIAMETER_M",
+]
+
+T0_SCLK_S = 896225523.896  # OD77 epoch, spacecraft clock (Karlgaard & Tynis, initial conditions)
+
+# OD77 solution at t0, EMEJ2000 (Karlgaard & Tynis): position (m) and velocity (m/s)
+OD77_R_EMEJ2000_M = (1060304.16809705, -645136.486623493, 3296270.9865079)
+OD77_V_EMEJ2000_M_S = (1464.27469596023, 5350.16886003297, -770.68622121074)
+
+# Mars-centred Mars-fixed frame relative to EMEJ2000 at t0, scalar first: r_MCMF = q r q* (Hamilton)
+Q_EMEJ2000_TO_MCMF_T0 = (0.414943021388918, 2.39260776718649e-05, 5.51686127775915e-05, -0.909847396756512)
+
+# Cruise-frame attitude at t0 (EMEJ2000 -> cruise), scalar first; 3-sigma 0.25 deg per axis
+Q_EMEJ2000_TO_CRUISE_T0 = (0.484415890110281, 0.627367398405513, 0.523106641741869, 0.313226490246446)
+
+# IMU instrument frame -> cruise frame (Eq. 2), rows
+DCM_IMU_TO_CRUISE = (
+    (0.00165800000000, 0.43453200000000, 0.90065500000000),
+    (0.865583671733631, -0.451637796435926, 0.216304845776395),
+    (0.500761102355330, 0.779233610045474, -0.37687298280806),
+)
+# Cruise frame -> flight-mechanics body frame (Eq. 1)
+DCM_CRUISE_TO_BODY = ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
+R_IMU_CRUISE_M = (1.284866, -0.5195119, -0.228428)  # IMU position in the cruise frame
+
+# Landing site (Table 4; 3-sigma in parentheses in the paper)
+LANDING_SITE = {
+    "r_m": 3376291.5, "r_3sigma_m": 4.2,
+    "lon_deg": 234.24843, "lon_3sigma_deg": 0.000288,
+    "lat_deg": 68.21878, "lat_3sigma_deg": 0.00018,
+    "mola_elevation_m": -4131.0,
+}
+
+# Mass properties (Table 5): event, time from t0 (s), centre of mass in the cruise frame (m), mass (kg),
+# aerodynamic reference length b (m)
+MASS_PROPERTIES = (
+    ("initialization", 0.0, (1.066129, 0.000164, 0.000010), 572.74, 2.65),
+    ("chute_deploy", 227.7, (1.080957, 0.000168, 0.000010), 572.74, 11.8),
+    ("heatshield_jettison", 242.7, (1.045280, -0.000642, 0.001535), 510.62, 11.8),
+    ("leg_deployment", 252.7, (1.061298, -0.000642, 0.001535), 510.62, 11.8),
+    ("backshell_separation", 404.8, (1.14807, -0.000611, 0.00076), 400.75, 2.605),
+    ("surface_contact", 446.1, (1.146875, -0.000674, 0.000854), 363.19, 2.605),
+)
+ENTRY_MASS_KG = 572.743
+REFERENCE_DIAMETER_M = 2.65  # 70 deg sphere-cone
