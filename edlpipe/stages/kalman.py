@@ -13,7 +13,9 @@ naming its input slot and active window (Pathfinder: accelerometer 0-277 s, alti
 Process noise ``q_diag`` (order r, theta, phi, V_r, gamma, psi; SI and radians): with ``q_mode =
 "spectral_density"`` the diagonal of the white-noise spectral density Q_c in (unit)^2/s (m^2/s, rad^2/s, rad^2/s,
 m^2/s^3, rad^2/s, rad^2/s), integrated over each step; with ``"per_step"`` the diagonal of Q_k in (unit)^2 added at
-every epoch (its effect then depends on the measurement rate).
+every epoch (its effect then depends on the measurement rate). ``q_start_s`` restricts it to later times: where
+the nominal atmosphere is the deceleration profile itself, the accelerometer has nothing to disagree with, and
+noise there only lets the velocity wander; below the cut the exponential segment is a model with real error.
 
 Initial covariance: ``p0_sigma_*`` default to the entry-state model's published 1-sigma (Pathfinder: Christian
 Table 1), in its velocity frame. With ``p0_frame = "inertial"`` (Table 1's frame: inertial speed, flight-path angle
@@ -150,7 +152,8 @@ def _observations(models, inputs) -> list:
 
 
 def reconstruct(fm, t_nom: np.ndarray, X_nom: np.ndarray, models, inputs, *, X0=None, P0=None, stm="finite_difference",
-                iterations=1, smoother=False, q_diag=(0.0,) * 6, q_mode="spectral_density", rtol=1e-10,
+                iterations=1, smoother=False, q_diag=(0.0,) * 6, q_mode="spectral_density", q_start_s=None,
+                drag_noise=(), drag_noise_time_s=1.0, rtol=1e-10,
                 progress=None):
     """Run the EKF (and smoother) with flight model ``fm`` over the measurements of ``models`` read from ``inputs``.
 
@@ -164,8 +167,25 @@ def reconstruct(fm, t_nom: np.ndarray, X_nom: np.ndarray, models, inputs, *, X0=
     transition = kf.make_transition(fm.rhs, fm.jacobian, stm=stm, breakpoints=fm.breakpoints(), segment_of=seg,
                                     rtol=rtol, atol=DEFAULT_ATOL)
     q = None
-    if np.any(np.asarray(q_diag) > 0):
-        q = lambda ta, tb, X, Phi: kf.process_noise(q_diag, tb - ta, Phi, q_mode)
+    fractions = _drag_noise_schedule(drag_noise)
+    if np.any(np.asarray(q_diag) > 0) or fractions is not None:
+        start = -np.inf if q_start_s is None else float(q_start_s)
+        q_const = np.asarray(q_diag, dtype=float)
+
+        def q(ta, tb, X, Phi):
+            qd = np.zeros(6)
+            dt = tb - max(ta, start)  # q_diag: only the part of the step after q_start_s
+            if dt > 0:
+                qd += q_const * (dt / (tb - ta) if q_mode == "spectral_density" else 1.0)
+            if fractions is not None:
+                # drag-model error f * D/m, exponentially correlated over tau, as white noise of the same
+                # low-frequency density 2 tau (f D/m)^2 on V_r (m^2/s^3)
+                f = fractions(ta)
+                if f > 0:
+                    qd[3] += 2.0 * drag_noise_time_s * (f * float(fm.drag_acceleration(ta, X))) ** 2
+            if not qd.any():
+                return np.zeros_like(Phi)
+            return kf.process_noise(qd, tb - ta, Phi, q_mode)
     X0 = X_nom[0] if X0 is None else X0
     return kf.run_filter(float(t_nom[0]), X0, P0, obs, transition, q=q, extra_times=t_nom, iterations=iterations,
                          smoother=smoother, progress=progress)
@@ -227,6 +247,25 @@ def _initial_sigmas(params, entry_state) -> np.ndarray:
     return sig
 
 
+def _drag_noise_schedule(table):
+    """``[[t_s, fraction], ...]`` (fraction of D/m from t_s on) -> callable f(t), or None when empty."""
+    if not table:
+        return None
+    try:
+        rows = np.array([[float(t), float(f)] for t, f in table])
+    except (TypeError, ValueError):
+        raise DataError(f"ekf: drag_noise must be a list of [t_s, fraction] pairs; got {table!r}") from None
+    if np.any(np.diff(rows[:, 0]) <= 0) or np.any(rows[:, 1] < 0):
+        raise DataError(f"ekf: drag_noise times must increase and fractions be >= 0; got {table!r}")
+    times, values = rows[:, 0], rows[:, 1]
+
+    def fraction(t):
+        i = np.searchsorted(times, t, side="right") - 1
+        return float(values[i]) if i >= 0 else 0.0
+
+    return fraction
+
+
 def _run(inputs, params, ctx):
     """Sequential (iterated) EKF with optional RTS smoother: trajectory with 1-sigma columns, innovations."""
     nominal = inputs["nominal"]
@@ -241,10 +280,14 @@ def _run(inputs, params, ctx):
         t_nom, X_nom = np.concatenate([[t0], t_nom]), np.vstack([X0, X_nom])
     P0 = relative_covariance_from_sigmas(X0, _initial_sigmas(params, es), fm.omega_rad_s,
                                          params.p0_frame or getattr(es, "velocity_frame", "inertial"))
+    if params.drag_noise and params.q_mode != "spectral_density":
+        raise DataError("ekf: drag_noise is a spectral density; it needs q_mode = 'spectral_density'")
     if len(params.q_diag) != 6:
         raise ValueError(f"q_diag must have 6 values (r, theta, phi, V_r, gamma, psi); got {len(params.q_diag)}")
     res = reconstruct(fm, t_nom, X_nom, list(params.measurements or []), inputs, X0=X0, P0=P0, stm=params.stm,
                       iterations=params.iterations, smoother=params.smoother, q_diag=params.q_diag,
+                      q_start_s=params.q_start_s, drag_noise=params.drag_noise,
+                      drag_noise_time_s=params.drag_noise_time_s,
                       q_mode=params.q_mode, rtol=params.rtol, progress=lambda d, n: ctx.progress(d, n, "ekf"))
     if res.t[-1] > t_nom[-1]:
         ctx.warn(f"measurements up to {res.t[-1]:g} s extend beyond the nominal trajectory end {t_nom[-1]:g} s")
@@ -268,6 +311,12 @@ def _params():
         Param("smoother", "bool", False, doc="add a Rauch-Tung-Striebel backward pass"),
         Param("q_diag", "list[float]", [0.0] * 6, min=0, unit="(state unit)^2/s or (state unit)^2",
               doc="process noise diagonal (r, theta, phi, V_r, gamma, psi), SI/rad; see q_mode"),
+        Param("q_start_s", "float", None, unit="s",
+              doc="process noise only from this time on (e.g. where the nominal atmosphere becomes a model)"),
+        Param("drag_noise", "list", [], unit="[s, 1]",
+              doc="drag-model error as [[t_s, fraction], ...]: a fraction of D/m from t_s on, as process noise on V_r"),
+        Param("drag_noise_time_s", "float", 1.0, unit="s", min=0, min_exclusive=True,
+              doc="correlation time of the drag-model error (white-noise density 2 tau (f D/m)^2)"),
         Param("q_mode", "str", "spectral_density", choices=("spectral_density", "per_step"),
               doc="q_diag as spectral density ((unit)^2/s) or per-epoch variance ((unit)^2)"),
         *(Param(name, "float", None, unit=unit, min=0,

@@ -162,3 +162,23 @@ def test_measurement_models_read_columns_and_need_binding(case):
         m.times(accel.drop(columns="a_z_m_s2"))
     alt = pm.PathfinderRadarAltimeter(rate_column="")
     assert alt.names == ("altitude",) and alt.values(case[0]["altimeter"]).shape[1] == 1
+
+
+def test_process_noise_start_and_drag_proportional_noise(case, filtered):
+    """q_start_s: no process noise before it (the covariance equals the noiseless filter's there, larger after).
+    drag_noise: noise proportional to D/m, so it grows the velocity sigma during the pulse and not before it."""
+    (ref, _) = filtered
+    late, _ = _run(case, q_diag=[0.0, 0.0, 0.0, 10.0, 0.0, 0.0], q_start_s=200.0)
+    t = ref["trajectory"]["t_s"].to_numpy()
+    s_ref, s_late = ref["trajectory"]["v_rel_sigma_m_s"].to_numpy(), late["trajectory"]["v_rel_sigma_m_s"].to_numpy()
+    np.testing.assert_allclose(s_late[t < 200.0], s_ref[t < 200.0], rtol=1e-9)
+    assert np.all(s_late[(t > 201.0) & (t < 277.0)] > s_ref[(t > 201.0) & (t < 277.0)])
+    drag, _ = _run(case, drag_noise=[[0.0, 0.1]])
+    s_drag = drag["trajectory"]["v_rel_sigma_m_s"].to_numpy()
+    a = drag["trajectory"]["a_drag_m_s2"].to_numpy()
+    quiet = (t < 60.0) & (a < 1e-3)
+    assert quiet.sum() > 3
+    np.testing.assert_allclose(s_drag[quiet], s_ref[quiet], rtol=1e-6)  # no drag, no noise
+    assert np.max(s_drag[(t > 60) & (t < 171)] / s_ref[(t > 60) & (t < 171)]) > 1.5
+    with pytest.raises(Exception, match="drag_noise"):
+        _run(case, drag_noise=[[10.0, 0.1], [5.0, 0.1]])
