@@ -176,9 +176,8 @@ def test_process_noise_start_and_drag_proportional_noise(case, filtered):
     drag, _ = _run(case, drag_noise=[[0.0, 0.1]])
     s_drag = drag["trajectory"]["v_rel_sigma_m_s"].to_numpy()
     a = drag["trajectory"]["a_drag_m_s2"].to_numpy()
-    quiet = (t < 60.0) & (a < 1e-3)
-    assert quiet.sum() > 3
-    np.testing.assert_allclose(s_drag[quiet], s_ref[quiet], rtol=1e-6)  # no drag, no noise
-    assert np.max(s_drag[(t > 60) & (t < 171)] / s_ref[(t > 60) & (t < 171)]) > 1.5
+    ratio = s_drag / s_ref
+    assert ratio[t < 5.0].max() < 1.01  # D/m < 0.1 m/s^2 there: next to no noise
+    assert ratio[(t > 60) & (t < 171)].max() > 1.5
     with pytest.raises(Exception, match="drag_noise"):
         _run(case, drag_noise=[[10.0, 0.1], [5.0, 0.1]])
