@@ -3,18 +3,43 @@
 The low-pass filter follows Karlgaard & Tynis (2019, NASA TM-2019-220282, section on IMU data processing): a
 second-order Butterworth filter with a 5 Hz cut-off run forward and backward (zero phase). Filtering is for the
 quantities that need smooth accelerations (attitude ratios, atmosphere); the trajectory integration uses the
-unfiltered data, as in Karlgaard & Tynis. The filter is applied as second-order sections
-(:func:`scipy.signal.butter` with ``output="sos"``, :func:`scipy.signal.sosfiltfilt`), which is numerically
-robust for low cut-off/sample-rate ratios.
+unfiltered data, as in Karlgaard & Tynis. The filter is applied as cascaded second-order sections, which is
+numerically robust for low cut-off/sample-rate ratios.
+
+Why this module designs and runs the filter itself
+--------------------------------------------------
+The design (:func:`butter_sos`) and the zero-phase filter (:func:`sosfiltfilt`) compute exactly what
+:func:`scipy.signal.butter` (``output="sos"``) and :func:`scipy.signal.sosfiltfilt` compute, with the same
+section pairing, gain placement, odd-extension padding, pad length and initial conditions. They are written here
+only because of import cost: ``import scipy.signal`` takes 0.6-1.3 s (since scipy 1.17 its array-API
+capability decorator re-parses some 800 docstrings at import, scipy PR #24024, and it pulls in scipy.stats,
+scipy.interpolate and scipy.optimize), the largest single cost of a cold pipeline run, for ~60 lines of
+well-defined arithmetic. scipy.signal stays the independent reference: tests/science/test_signal.py compares
+both functions with it to ~1e-12 relative over orders 1-10, many cut-offs and rates, 1-D and (N, k) input and
+records at the padding limit. The run time never imports scipy.signal. The per-sample recursion is a compiled
+kernel (:mod:`edlpipe.science.compiled`) with a pure-numpy reference path (``EDLPIPE_JIT=0``).
 
 A digital filter assumes uniform sampling. A record that is not uniform (Pathfinder's first 10 s are at 1 Hz, the
 rest at 32 Hz; Withers et al. 2003 section 3.1) or has gaps must be resampled first (:func:`resample_uniform`),
 or refused (:class:`NonUniformSamplingError`); it is never filtered as if it were uniform.
+
+References
+----------
+Oppenheim, A. V., Schafer, R. W. (2010), Discrete-Time Signal Processing, 3rd ed., Pearson: sec. 7.2.2 (the
+bilinear transformation and its frequency warping), sec. 6.3.3-6.3.4 and 6.5 (cascade of second-order sections,
+transposed direct form II), Appendix B.1 (Butterworth low-pass poles).
+Gustafsson, F. (1996), Determining the initial states in forward-backward filtering, IEEE Trans. Signal
+Processing 44(4), 988-992 (why forward-backward filtering needs matched initial states at both ends).
+SciPy documentation of ``scipy.signal.sosfiltfilt`` (padtype="odd", the default ``padlen`` rule),
+``scipy.signal.sosfilt_zi`` / ``lfilter_zi`` (steady-state initial conditions) and ``scipy.signal.zpk2sos``
+(``pairing="nearest"``: the pole closest to the unit circle in the last section).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from edlpipe.science import compiled
 
 __all__ = [
     "NonUniformSamplingError",
@@ -25,6 +50,9 @@ __all__ = [
     "resample_uniform",
     "butter_sos",
     "butter_magnitude",
+    "sosfilt_zi",
+    "sosfiltfilt_padlen",
+    "sosfiltfilt",
     "lowpass_filtfilt",
 ]
 
@@ -136,13 +164,75 @@ def resample_uniform(t_s, y, rate_hz: float, anchor_s: float | None = None):
 
 
 def butter_sos(order: int, cutoff_hz: float, fs_hz: float) -> np.ndarray:
-    """Second-order sections of a digital low-pass Butterworth filter (:func:`scipy.signal.butter`)."""
+    """Second-order sections of a digital low-pass Butterworth filter.
+
+    The same sections as ``scipy.signal.butter(order, cutoff_hz, fs=fs_hz, output="sos")`` (to round-off):
+
+    1. analog prototype poles on the unit circle's left half, s_m = -exp(i pi m / (2 N)), m = -N+1, -N+3, ..., N-1
+       (Oppenheim & Schafer, App. B.1), no finite zeros, gain 1;
+    2. pre-warped cut-off Omega_c = 2 f_s' tan(pi W / f_s') with the normalised frequency W = f_c / (f_s / 2) and
+       f_s' = 2 (so Omega_c = 4 tan(pi W / 2)); poles scaled by Omega_c, gain Omega_c^N (O&S sec. 7.2.2,
+       frequency warping: the digital filter's -3 dB point lands exactly at f_c);
+    3. bilinear transform z = (2 f_s' + s) / (2 f_s' - s) of each pole; the N zeros at infinity map to z = -1; the
+       gain is multiplied by Re(1 / prod(2 f_s' - s_m));
+    4. pairing into sections as scipy's ``zpk2sos(pairing="nearest")``: for odd N a pole and a zero at the origin
+       are added; repeatedly the remaining pole closest to the unit circle (with its conjugate, or a real pole with
+       the next real pole closest to the circle) is paired with the nearest remaining zero and the next nearest
+       real zero, filling the sections from the last one (the poles closest to the unit circle come last); the
+       gain goes into the first section's numerator.
+
+    Parameters
+    ----------
+    order : int
+        Filter order N >= 1 (one pass).
+    cutoff_hz : float
+        -3 dB frequency f_c, Hz; 0 < f_c < f_s / 2.
+    fs_hz : float
+        Sample rate f_s, Hz.
+
+    Returns
+    -------
+    ndarray, shape (ceil(N / 2), 6)
+        Rows [b0, b1, b2, 1, a1, a2] of H_k(z) = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2).
+    """
     nyq = 0.5 * fs_hz
     if not 0 < cutoff_hz < nyq:
         raise ValueError(f"cutoff_hz must be in (0, Nyquist = {nyq:g} Hz) for a {fs_hz:g} Hz record; got {cutoff_hz:g}")
-    from scipy import signal  # imported here: scipy.signal costs ~0.6 s, and every CLI call loads this module
+    if int(order) != order or order < 1:
+        raise ValueError(f"order must be an integer >= 1; got {order!r}")
+    n = int(order)
+    wn = cutoff_hz / (fs_hz / 2)  # normalised to Nyquist, as scipy.signal.butter(fs=...)
+    fs2 = 4.0  # 2 f_s' with scipy's internal f_s' = 2
+    warped = fs2 * np.tan(np.pi * wn / 2.0)
+    m = np.arange(-n + 1, n, 2, dtype=float)
+    s_poles = warped * -np.exp(1j * np.pi * m / (2 * n))
+    gain = warped**n * np.real(1.0 / np.prod(fs2 - s_poles))
+    z_poles = (fs2 + s_poles) / (fs2 - s_poles)
 
-    return signal.butter(order, cutoff_hz, btype="low", output="sos", fs=fs_hz)
+    # one entry per conjugate pair (Im > 0) plus the real poles; zeros: N at z = -1 (+ one at 0 for odd N)
+    complex_poles = [complex(p) for p in z_poles[m < 0]]
+    real_poles = [float(np.real(p)) for p in z_poles[m == 0]]
+    zeros = [-1.0] * n
+    if n % 2:
+        real_poles.append(0.0)
+        zeros.append(0.0)
+    poles: list[complex | float] = complex_poles + real_poles
+    n_sections = (n + 1) // 2
+    sos = np.zeros((n_sections, 6))
+    for si in range(n_sections - 1, -1, -1):
+        i1 = int(np.argmin([abs(1.0 - abs(p)) for p in poles]))
+        p1 = poles.pop(i1)
+        if isinstance(p1, float):  # real: pair with the remaining real pole closest to the unit circle
+            reals = [i for i, p in enumerate(poles) if isinstance(p, float)]
+            p2 = poles.pop(reals[int(np.argmin([abs(1.0 - abs(poles[i])) for i in reals]))])
+            a1, a2 = -(p1 + p2), p1 * p2
+        else:  # complex pair p1, conj(p1): (1 - p1 z^-1)(1 - conj(p1) z^-1)
+            a1, a2 = -(p1.real + p1.real), p1.real * p1.real + p1.imag * p1.imag
+        z1 = zeros.pop(int(np.argmin([abs(z - p1) for z in zeros])))
+        z2 = zeros.pop(int(np.argmin([abs(z - p1) for z in zeros])))
+        sos[si] = (1.0, -(z1 + z2), z1 * z2, 1.0, a1, a2)
+    sos[0, :3] *= gain
+    return sos
 
 
 def butter_magnitude(f_hz, order: int, cutoff_hz: float, fs_hz: float, zero_phase: bool = True) -> np.ndarray:
@@ -155,6 +245,131 @@ def butter_magnitude(f_hz, order: int, cutoff_hz: float, fs_hz: float, zero_phas
     w = np.tan(np.pi * f / fs_hz) / np.tan(np.pi * cutoff_hz / fs_hz)
     h = 1.0 / np.sqrt(1.0 + w ** (2 * order))
     return h**2 if zero_phase else h
+
+
+def sosfilt_zi(sos) -> np.ndarray:
+    """Steady-state initial states of a cascade of second-order sections for a unit step (``scipy.signal.sosfilt_zi``).
+
+    For one section in transposed direct form II (y = b0 x + z0; z0' = b1 x - a1 y + z1; z1' = b2 x - a2 y) a
+    constant input x = 1 gives the constant output G = (b0 + b1 + b2) / (1 + a1 + a2) when the states are
+    z1 = b2 - a2 G and z0 = b1 - a1 G + z1 (the solution of z = A z + B that ``lfilter_zi`` solves). Section k's
+    input is the DC gain product of the sections before it, so its states are scaled by that product.
+
+    Returns
+    -------
+    ndarray, shape (n_sections, 2)
+        Multiply by the first sample to start a filter in steady state.
+    """
+    sos = np.asarray(sos, dtype=float)
+    zi = np.empty((sos.shape[0], 2))
+    scale = 1.0
+    for k, (b0, b1, b2, a0, a1, a2) in enumerate(sos):
+        g = (b0 + b1 + b2) / (a0 + a1 + a2)
+        z1 = b2 - a2 * g
+        zi[k] = scale * (b1 - a1 * g + z1), scale * z1
+        scale *= g
+    return zi
+
+
+def sosfiltfilt_padlen(sos) -> int:
+    """The default odd-extension length of ``scipy.signal.sosfiltfilt``.
+
+    3 (2 n_sections + 1 - min(#sections with b2 = 0, #sections with a2 = 0)): three times the number of filter
+    taps, less the pole/zero pairs at the origin of odd-order designs. A record needs more samples than this.
+    """
+    sos = np.asarray(sos, dtype=float)
+    ntaps = 2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    return 3 * ntaps
+
+
+@compiled.kernel
+def _filtfilt_kernel(sos, zi, ext):
+    """Forward then backward pass of a section cascade over ext (M, K) in place; zi (S, 2) unit-step states."""
+    m_samples, n_cols = ext.shape
+    n_sec = sos.shape[0]
+    z = np.empty((n_sec, 2, n_cols))
+    for j in range(n_cols):  # forward, started in steady state for the first sample
+        for s in range(n_sec):
+            z[s, 0, j] = zi[s, 0] * ext[0, j]
+            z[s, 1, j] = zi[s, 1] * ext[0, j]
+    for n in range(m_samples):
+        for j in range(n_cols):
+            x = ext[n, j]
+            for s in range(n_sec):
+                y = sos[s, 0] * x + z[s, 0, j]
+                z[s, 0, j] = sos[s, 1] * x - sos[s, 4] * y + z[s, 1, j]
+                z[s, 1, j] = sos[s, 2] * x - sos[s, 5] * y
+                x = y
+            ext[n, j] = x
+    last = m_samples - 1
+    for j in range(n_cols):  # backward, started in steady state for the forward pass's last sample
+        for s in range(n_sec):
+            z[s, 0, j] = zi[s, 0] * ext[last, j]
+            z[s, 1, j] = zi[s, 1] * ext[last, j]
+    for n in range(last, -1, -1):
+        for j in range(n_cols):
+            x = ext[n, j]
+            for s in range(n_sec):
+                y = sos[s, 0] * x + z[s, 0, j]
+                z[s, 0, j] = sos[s, 1] * x - sos[s, 4] * y + z[s, 1, j]
+                z[s, 1, j] = sos[s, 2] * x - sos[s, 5] * y
+                x = y
+            ext[n, j] = x
+
+
+def _filtfilt_reference(sos, zi, ext):
+    """Numpy reference of :func:`_filtfilt_kernel` (the same recursion, vectorised over the columns)."""
+    for idx in (range(ext.shape[0]), range(ext.shape[0] - 1, -1, -1)):
+        first = ext[idx[0]]
+        z0 = [zi[s, 0] * first for s in range(sos.shape[0])]
+        z1 = [zi[s, 1] * first for s in range(sos.shape[0])]
+        for n in idx:
+            x = ext[n]
+            for s, (b0, b1, b2, _, a1, a2) in enumerate(sos):
+                y = b0 * x + z0[s]
+                z0[s] = b1 * x - a1 * y + z1[s]
+                z1[s] = b2 * x - a2 * y
+                x = y
+            ext[n] = x
+
+
+def sosfiltfilt(sos, x) -> np.ndarray:
+    """Zero-phase forward-backward filtering with second-order sections along axis 0 (``scipy.signal.sosfiltfilt``).
+
+    As scipy's default (``padtype="odd"``, ``padlen=None``): the record is extended at each end by
+    ``L = sosfiltfilt_padlen(sos)`` samples of its odd (point-symmetric) reflection, 2 x[0] - x[L:0:-1] before
+    and 2 x[-1] - x[-2:-L-2:-1] after; it is filtered forward from the steady state of its first sample
+    (``sosfilt_zi(sos) * ext[0]``), the result backward from the steady state of its last sample, and the
+    extension is cut off again. Each section is a transposed direct form II recursion.
+
+    Parameters
+    ----------
+    sos : array_like, shape (n_sections, 6)
+        Sections with a0 = 1 (:func:`butter_sos`).
+    x : array_like, shape (N,) or (N, k)
+        Uniformly sampled data; N must exceed the pad length.
+
+    Returns
+    -------
+    ndarray, same shape as ``x``
+    """
+    sos = compiled.as_array(sos)
+    if sos.ndim != 2 or sos.shape[1] != 6 or not np.all(sos[:, 3] == 1.0):
+        raise ValueError(f"sos must have shape (n_sections, 6) with a0 = 1; got shape {sos.shape}")
+    x = np.asarray(x, dtype=float)
+    cols = x.reshape(x.shape[0], -1)
+    edge = sosfiltfilt_padlen(sos)
+    if cols.shape[0] <= edge:
+        raise ValueError(f"the input must have more samples than the filter's pad length {edge}; "
+                         f"got {cols.shape[0]}")
+    ext = np.concatenate((2 * cols[:1] - cols[edge:0:-1], cols, 2 * cols[-1:] - cols[-2:-(edge + 2):-1]))
+    ext = compiled.as_array(ext)
+    zi = sosfilt_zi(sos)
+    if compiled.enabled():
+        _filtfilt_kernel(sos, zi, ext)
+    else:
+        _filtfilt_reference(sos, zi, ext)
+    return ext[edge:ext.shape[0] - edge].reshape(x.shape)
 
 
 def lowpass_filtfilt(y, fs_hz: float, order: int = 2, cutoff_hz: float = 5.0) -> np.ndarray:
@@ -183,7 +398,4 @@ def lowpass_filtfilt(y, fs_hz: float, order: int = 2, cutoff_hz: float = 5.0) ->
     y = np.asarray(y, dtype=float)
     if not np.all(np.isfinite(y)):
         raise ValueError("lowpass_filtfilt: input contains NaN/inf; fill or drop those samples first")
-    sos = butter_sos(order, cutoff_hz, fs_hz)
-    from scipy import signal
-
-    return signal.sosfiltfilt(sos, y, axis=0)
+    return sosfiltfilt(butter_sos(order, cutoff_hz, fs_hz), y)

@@ -23,7 +23,7 @@ from edlpipe import Input, Param, Stage, hookimpl
 from edlpipe.errors import DataError
 from edlpipe.science import flags as F
 from edlpipe.science.signal import (NonUniformSamplingError, butter_sos, check_uniform, is_uniform,
-                                    lowpass_filtfilt, resample_uniform)
+                                    lowpass_filtfilt, resample_uniform, sosfiltfilt_padlen)
 from edlpipe.adapters.records import check_record_times, input_label
 
 __all__ = ["LOWPASS"]
@@ -86,10 +86,8 @@ def _run_lowpass(inputs, params, ctx):
 
 
 def _min_samples(order: int, cutoff_hz: float, fs_hz: float) -> int:
-    """Fewest samples scipy's sosfiltfilt accepts (more than its default pad length)."""
-    sos = butter_sos(order, cutoff_hz, fs_hz)
-    padlen = 3 * (2 * len(sos) + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum())))
-    return padlen + 1
+    """Fewest samples the forward-backward filter accepts: one more than its pad length (as scipy's sosfiltfilt)."""
+    return sosfiltfilt_padlen(butter_sos(order, cutoff_hz, fs_hz)) + 1
 
 
 def _validate(params, ctx) -> list[str]:
