@@ -12,9 +12,11 @@ import difflib
 import hashlib
 import importlib
 import importlib.util
+import os
 import re
 import sys
 from pathlib import Path
+from types import FunctionType, MethodType, ModuleType
 from typing import Iterable
 
 import pluggy
@@ -78,7 +80,7 @@ def make_plugin_manager(
     builtins : bool
         Register the built-in stage modules.
     """
-    pm = pluggy.PluginManager("edlpipe")
+    pm = _PluginManager("edlpipe")
     pm.add_hookspecs(hookspecs)
     if builtins:
         for modname in BUILTIN_PLUGINS:
@@ -95,6 +97,28 @@ def make_plugin_manager(
         _register(pm, obj, None, getattr(obj, "__name__", type(obj).__name__))
     _check_unknown_hooks(pm)
     return pm
+
+
+class _PluginManager(pluggy.PluginManager):
+    """pluggy's manager with a cheaper hookimpl search for module plugins (every plugin module has hundreds of
+    names; pluggy inspects each with :func:`inspect.getattr_static`): a name bound in the module's ``__dict__`` to
+    anything but a function, static/class method or bound method cannot be a hookimpl and is skipped at once, and a
+    plain function's marker is read directly. Everything else goes through pluggy's own search, so the hookimpls
+    found are exactly pluggy's (tests/unit/test_plugins.py compares them for every built-in and installed plugin)."""
+
+    def parse_hookimpl_opts(self, plugin, name: str):
+        if isinstance(plugin, ModuleType) and name not in _MODULE_ATTRS:
+            value = plugin.__dict__.get(name, _MISSING)
+            if type(value) is FunctionType:
+                opts = getattr(value, self.project_name + "_impl", None)
+                return opts if isinstance(opts, dict) else None
+            if value is not _MISSING and not isinstance(value, (FunctionType, staticmethod, classmethod, MethodType)):
+                return None
+        return super().parse_hookimpl_opts(plugin, name)
+
+
+_MODULE_ATTRS = frozenset(dir(ModuleType))  # descriptors of the module type itself (pluggy's static lookup sees them)
+_MISSING = object()
 
 
 def _register(pm: pluggy.PluginManager, plugin, name: str | None, shown: str) -> None:
@@ -139,9 +163,7 @@ def _check_unknown_hooks(pm: pluggy.PluginManager) -> None:
 def _load_entry_points(pm: pluggy.PluginManager) -> None:
     """Register every plugin of the ``edlpipe`` entry-point group; one that fails to import is a PluginLoadError
     naming the entry point, its module and its distribution."""
-    from importlib.metadata import entry_points
-
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
+    for ep in entry_points(ENTRY_POINT_GROUP):
         if pm.get_plugin(ep.name) is not None or pm.is_blocked(ep.name):
             continue
         try:
@@ -153,6 +175,122 @@ def _load_entry_points(pm: pluggy.PluginManager) -> None:
             raise PluginLoadError(f"entry point {ep.name!r} = {ep.value!r}{origin} (group {ENTRY_POINT_GROUP!r}) "
                                   f"failed to import: {type(exc).__name__}: {first}") from exc
         _register(pm, plugin, ep.name, f"entry point {ep.name!r} = {ep.value!r}")
+
+
+def entry_points(group: str) -> list:
+    """The entry points of ``group`` of every installed distribution, in the order and with the de-duplication of
+    :func:`importlib.metadata.entry_points` (the first distribution of a name on ``sys.path`` wins).
+
+    Found by reading the ``*.dist-info`` / ``*.egg-info`` folders of each ``sys.path`` folder directly, at every
+    call (a plugin installed a moment ago is found): importing :mod:`importlib.metadata` alone costs about as much
+    as the rest of the CLI's start. Where that scan could differ from :mod:`importlib.metadata` (a zip file or an
+    ``.egg`` folder on ``sys.path``, a finder on ``sys.meta_path`` that provides distributions of its own, a metadata
+    folder whose suffix is not lower case), :func:`importlib.metadata.entry_points` is used instead."""
+    found = _scan_entry_points(group)
+    if found is None:
+        from importlib.metadata import entry_points as metadata_entry_points
+
+        return list(metadata_entry_points(group=group))
+    return found
+
+
+class _EntryPoint:
+    """One entry point read by :func:`_scan_entry_points` (``name``, ``value``, ``group``, ``load()``, ``dist``
+    like :class:`importlib.metadata.EntryPoint`)."""
+
+    _PATTERN = re.compile(r"(?P<module>[\w.]+)\s*(:\s*(?P<attr>[\w.]+)\s*)?((?P<extras>\[.*\])\s*)?$")
+
+    def __init__(self, name: str, value: str, group: str, info: str):
+        self.name, self.value, self.group, self._info = name, value, group, info
+
+    def load(self):
+        """The object the entry point names (``module`` or ``module:attr.attr``), imported."""
+        match = self._PATTERN.match(self.value)
+        if match is None:
+            raise ValueError(f"not an entry-point reference (module or module:attribute): {self.value!r}")
+        obj = importlib.import_module(match.group("module"))
+        for attr in filter(None, (match.group("attr") or "").split(".")):
+            obj = getattr(obj, attr)
+        return obj
+
+    @property
+    def dist(self):
+        """The distribution (:class:`importlib.metadata.PathDistribution`: ``name``, ``version``), read on demand."""
+        from importlib.metadata import PathDistribution
+
+        return PathDistribution(Path(self._info))
+
+    def __repr__(self) -> str:
+        return f"EntryPoint(name={self.name!r}, value={self.value!r}, group={self.group!r})"
+
+
+_INFO_SUFFIXES = (".dist-info", ".egg-info")
+
+
+def _scan_entry_points(group: str) -> list[_EntryPoint] | None:
+    """What ``importlib.metadata.entry_points(group=group)`` returns, read from the file system; None where this
+    scan cannot be sure to see the same distributions (see :func:`entry_points`)."""
+    from importlib.machinery import PathFinder
+
+    if any(getattr(f, "find_distributions", None) is not None and f is not PathFinder for f in sys.meta_path):
+        return None
+    seen: set[str] = set()  # normalised distribution names, first on sys.path wins
+    out: list[_EntryPoint] = []
+    for entry in sys.path:
+        root = entry or "."
+        try:
+            children = os.listdir(root)
+        except OSError:
+            if os.path.exists(root):  # a zip file (or an unreadable folder): importlib.metadata looks inside
+                return None
+            continue
+        if os.path.basename(root).lower().endswith(".egg"):
+            return None
+        by_name: dict[str, list[str]] = {}  # importlib.metadata's Lookup: grouped by name, in listing order
+        for child in children:
+            low = child.lower()
+            if not low.endswith(_INFO_SUFFIXES):
+                continue
+            if not child.endswith(_INFO_SUFFIXES):
+                return None  # its name then comes from the metadata, not the folder name
+            by_name.setdefault(_normalize(low.rpartition(".")[0].partition("-")[0]), []).append(child)
+        for name, infos in by_name.items():
+            for child in infos:
+                if name in seen:
+                    continue
+                seen.add(name)
+                info = os.path.join(root, child)
+                try:
+                    with open(os.path.join(info, "entry_points.txt"), encoding="utf-8") as fh:
+                        text = fh.read()
+                except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError):
+                    continue
+                out += [_EntryPoint(n, v, group, info) for g, n, v in _entry_point_lines(text, info) if g == group]
+    return out
+
+
+def _normalize(name: str) -> str:
+    """PEP 503 normalisation with underscores (importlib.metadata's ``Prepared.normalize``)."""
+    return re.sub(r"[-_.]+", "-", name).lower().replace("-", "_")
+
+
+def _entry_point_lines(text: str, info: str):
+    """``(group, name, value)`` of the ``entry_points.txt`` of the metadata folder ``info`` (importlib.metadata's
+    ``Sectioned`` rules: stripped lines, ``#`` comments, ``[group]`` headers, ``name = value``)."""
+    group = None
+    for line in map(str.strip, text.splitlines()):
+        if not line or line.startswith("#"):
+            continue
+        if line.startswith("[") and line.endswith("]"):
+            group = line.strip("[]")
+            continue
+        if group is None:
+            continue
+        name, sep, value = line.partition("=")
+        if not sep:
+            raise PluginLoadError(f"{_shown(Path(info) / 'entry_points.txt')}: malformed line {shorten(repr(line), 80)} "
+                                  "(expected name = value)")
+        yield group, name.strip(), value.strip()
 
 
 def load_plugin_path(path: Path, taken: dict | None = None) -> list:

@@ -1,12 +1,17 @@
-"""The ``edlpipe`` command line (click). One module per command."""
+"""The ``edlpipe`` command line (click). One module per command, imported only when that command is invoked (or
+listed by ``--help``): ``edlpipe run`` does not pay for ``export`` or ``new-plugin``."""
 
 from __future__ import annotations
 
+import gc
+import importlib
 import sys
 import traceback
+from collections.abc import MutableMapping
 
 import click
 
+from .. import __version__
 from ..errors import MAX_LINE_CHARS, EdlpipeError, shorten
 
 __all__ = ["cli", "main"]
@@ -70,7 +75,7 @@ class _Group(click.Group):
 
 @click.group(cls=_Group, name="edlpipe")
 @click.option("--debug", is_flag=True, envvar="EDLPIPE_DEBUG", help="Show Python tracebacks for errors.")
-@click.version_option(package_name="edlpipe")
+@click.version_option(__version__, package_name="edlpipe")  # the version given: importlib.metadata not imported
 @click.pass_context
 def cli(ctx: click.Context, debug: bool) -> None:
     """Reconstruct entry, descent and landing trajectories and atmospheres from flight telemetry."""
@@ -78,18 +83,58 @@ def cli(ctx: click.Context, debug: bool) -> None:
     ctx.obj["debug"] = debug
 
 
-def _register() -> None:
-    from . import clean, dag, export, new_plugin, plugins, run, show, status, validate, verify
+COMMANDS = {
+    "run": "run", "validate": "validate", "status": "status", "show": "show", "export": "export",
+    "plugins": "plugins", "clean": "clean", "verify": "verify", "dag": "dag", "new-plugin": "new_plugin",
+}
+"""Command name -> its module in this package (which defines ``command``)."""
 
-    for mod in (run, validate, status, show, export, plugins, clean, verify, dag, new_plugin):
-        cli.add_command(mod.command)
+
+class _LazyCommands(MutableMapping):
+    """``cli.commands``: command name -> click command, each module imported on first access (click reads a
+    group's commands only through this mapping: ``get``, ``[]``, iteration for listings and suggestions)."""
+
+    def __init__(self, modules: dict[str, str]):
+        self._modules = dict(modules)
+        self._loaded: dict[str, click.Command] = {}
+
+    def __getitem__(self, name: str) -> click.Command:
+        if name not in self._loaded:
+            if name not in self._modules:
+                raise KeyError(name)
+            command = importlib.import_module(f".{self._modules[name]}", __name__).command
+            if command.name != name:  # a renamed command must be renamed in COMMANDS too
+                raise RuntimeError(f"edlpipe.cli.{self._modules[name]} defines command {command.name!r}, "
+                                   f"registered as {name!r}")
+            self._loaded[name] = command
+        return self._loaded[name]
+
+    def __setitem__(self, name: str, command: click.Command) -> None:  # click.Group.add_command
+        self._loaded[name] = command
+        self._modules.setdefault(name, "")
+
+    def __delitem__(self, name: str) -> None:
+        self._modules.pop(name)
+        self._loaded.pop(name, None)
+
+    def __iter__(self):
+        return iter(self._modules)
+
+    def __len__(self) -> int:
+        return len(self._modules)
 
 
-_register()
+cli.commands = _LazyCommands(COMMANDS)
 
 
 def main() -> None:  # console-script entry point
-    cli.main(prog_name="edlpipe")
+    """``edlpipe ...``. The objects alive at exit are handed to the garbage collector's permanent generation
+    (:func:`gc.freeze`) first: the collections of interpreter shutdown then skip the ~100,000 objects of the
+    imported modules (~20 ms of an all-cached run) and still free everything by reference counting."""
+    try:
+        cli.main(prog_name="edlpipe")
+    finally:
+        gc.freeze()
 
 
 if __name__ == "__main__":  # pragma: no cover
