@@ -1,14 +1,17 @@
 """Benchmark: the Pathfinder ``ekf`` stage on the compiled kernels against the pure-numpy path, paired.
 
 In one process, with the upstream datasets cached once, the ``ekf`` stage of pipelines/pathfinder.toml is
-recomputed (``--force ekf``) alternately on the compiled path and with ``EDLPIPE_JIT=0`` (the numpy reference:
-FlightModel.rhs over the embedded DOP853 of science/rk.py, the numpy filter core). Reported: the stage's seconds
-(median of the rounds, wall and CPU), seconds per filter epoch, the ratio, and the agreement of the two outputs:
-the largest deviation of the smoothed estimate in units of its sigma, of the sigmas (relative), and the
-innovation statistics. The first compiled round loads (or compiles) the kernels and is reported apart. From the
-repository root::
+recomputed (``--force ekf``) alternately on three paths: ``compiled`` (the whole filter in one compiled loop,
+edlpipe/science/flight_filter.py), ``python-driver`` (the compiled transition and filter-core kernels called from
+the Python driver kalman.run_filter, as before the compiled loop; forced by making the stage find no compiled
+measurement forms) and ``reference`` (``EDLPIPE_JIT=0``, the numpy reference: FlightModel.rhs over the embedded
+DOP853 of science/rk.py, the numpy filter core; ``--no-reference`` skips it: ~30 s a round). Reported: the
+stage's seconds (median of the rounds, wall and CPU), seconds per filter epoch, the ratios, and the agreement of
+each output with the reference (or the Python driver): the largest deviation of the smoothed estimate in units
+of its sigma, of the sigmas (relative), and the innovation statistics. The first compiled round loads (or
+compiles) the kernels and is reported apart. From the repository root::
 
-    python benchmarks/bench_ekf.py [--rounds 3] [--integrators]
+    python benchmarks/bench_ekf.py [--rounds 3] [--no-reference] [--integrators]
 
 ``--integrators`` instead times the numpy path's batched FD propagation over the filter's 1/32 s intervals with
 science/rk.py's integrate_embedded against scipy's solve_ivp (the same algorithm, with and without solve_ivp's
@@ -36,7 +39,12 @@ COLS = {"alt_m": "alt_sigma_m", "v_rel_m_s": "v_rel_sigma_m_s", "fpa_rel_deg": "
 
 
 def _run(session, path):
-    os.environ["EDLPIPE_JIT"] = "1" if path == "compiled" else "0"
+    import edlpipe.stages.kalman as stage
+
+    os.environ["EDLPIPE_JIT"] = "0" if path == "reference" else "1"
+    forms = stage.compiled_filter_forms
+    if path == "python-driver":
+        stage.compiled_filter_forms = lambda *a: None  # the stage then runs kalman.run_filter
     try:
         c0, w0 = time.process_time(), time.perf_counter()
         session.run(until="ekf", force=["ekf"])
@@ -44,6 +52,30 @@ def _run(session, path):
         return wall, cpu, session.load_dataset("trajectory"), session.load_dataset("innovations")
     finally:
         os.environ.pop("EDLPIPE_JIT")
+        stage.compiled_filter_forms = forms
+
+
+def _compare(a, b, label):
+    """Print the agreement of outputs ``a`` with ``b`` ((trajectory, innovations) pairs)."""
+    (tj, ij), (tr, ir) = a, b
+    worst, worst_sig = {}, {}
+    for col, sig in COLS.items():
+        if col not in tr:
+            continue
+        d = tj[col].to_numpy() - tr[col].to_numpy()
+        if col in ("lon_deg", "heading_rel_deg"):
+            d = (d + 180.0) % 360.0 - 180.0
+        dev = np.abs(d) / tr[sig].to_numpy()
+        worst[col] = (float(dev.max()), float(tr["t_s"].to_numpy()[np.argmax(dev)]), float(np.percentile(dev, 99)))
+        worst_sig[sig] = float(np.max(np.abs(tj[sig].to_numpy() / tr[sig].to_numpy() - 1.0)))
+    print(f"{label}: smoothed estimate, max |a - b| / sigma (at t; 99th percentile): "
+          + ", ".join(f"{k} {v:.4f} ({t:.1f} s; {p:.4f})" for k, (v, t, p) in worst.items()))
+    print(f"{label}: sigmas, max relative difference: " + ", ".join(f"{k} {v:.2e}" for k, v in worst_sig.items()))
+    for name, g in ir.groupby("measurement"):
+        h = ij[ij["measurement"] == name]
+        inside = lambda f: float(np.mean(np.abs(f["innovation"]) <= 3 * f["innovation_sigma"]))  # noqa: E731
+        print(f"{label}: innovations {name}: inside 3 sigma {inside(h):.4f} vs {inside(g):.4f}; mean NIS "
+              f"{h['nis'].mean():.4f} vs {g['nis'].mean():.4f}")
 
 
 def _integrators(pipeline: str, rounds: int) -> None:
@@ -90,22 +122,28 @@ def main(argv=None) -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--pipeline", default=str(REPO / "pipelines" / "pathfinder.toml"))
     ap.add_argument("--integrators", action="store_true")
+    ap.add_argument("--no-reference", action="store_true", help="skip the numpy reference path (~30 s a round)")
     args = ap.parse_args(argv)
     if args.integrators:
         os.environ["EDLPIPE_JIT"] = "0"
         return _integrators(args.pipeline, args.rounds)
+    paths = ("compiled", "python-driver") + (() if args.no_reference else ("reference",))
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     cache = Path(tempfile.mkdtemp(prefix="edlpipe-bench-ekf-"))
     try:
         sessions = {}
         for path in ("compiled", "reference"):  # keys differ by path: each path has its own upstream entries
+            if path == "reference" and args.no_reference:
+                continue
             os.environ["EDLPIPE_JIT"] = "1" if path == "compiled" else "0"
             sessions[path] = Session(Path(args.pipeline), cache)
             sessions[path].run(until="ekf")
             os.environ.pop("EDLPIPE_JIT")
+        sessions["python-driver"] = sessions["compiled"]
         first = _run(sessions["compiled"], "compiled")
         print(f"first compiled ekf run in this process (kernels loaded from numba's cache or compiled): "
               f"{first[0]:.2f} s wall, {first[1]:.2f} s CPU")
-        times = {"compiled": [], "reference": []}
+        times = {p: [] for p in paths}
         out = {}
         for _ in range(args.rounds):
             for path in times:
@@ -115,29 +153,16 @@ def main(argv=None) -> None:
         n_epochs = len(out["compiled"][0])
         med = {p: (statistics.median(w for w, _ in t), statistics.median(c for _, c in t)) for p, t in times.items()}
         for p, (w, c) in med.items():
-            print(f"ekf stage, {p:<9} {w:7.2f} s wall {c:7.2f} s CPU  ({c / n_epochs * 1e6:7.1f} us CPU per epoch, "
+            print(f"ekf stage, {p:<13} {w:7.2f} s wall {c:7.2f} s CPU  ({c / n_epochs * 1e6:7.1f} us CPU per epoch, "
                   f"{n_epochs} epochs, median of {args.rounds})")
-        print(f"numpy path / compiled: {med['reference'][0] / med['compiled'][0]:.1f}x wall, "
-              f"{med['reference'][1] / med['compiled'][1]:.1f}x CPU")
-        (tj, ij), (tr, ir) = out["compiled"], out["reference"]
-        worst, worst_sig = {}, {}
-        for col, sig in COLS.items():
-            if col not in tr:
-                continue
-            d = tj[col].to_numpy() - tr[col].to_numpy()
-            if col in ("lon_deg", "heading_rel_deg"):
-                d = (d + 180.0) % 360.0 - 180.0
-            worst[col] = float(np.max(np.abs(d) / tr[sig].to_numpy()))
-            worst_sig[sig] = float(np.max(np.abs(tj[sig].to_numpy() / tr[sig].to_numpy() - 1.0)))
-        print("smoothed estimate, max |compiled - numpy| / sigma: "
-              + ", ".join(f"{k} {v:.4f}" for k, v in worst.items()))
-        print("sigmas, max relative difference: " + ", ".join(f"{k} {v:.2e}" for k, v in worst_sig.items()))
-        for name, g in ir.groupby("measurement"):
-            h = ij[ij["measurement"] == name]
-            inside = lambda f: float(np.mean(np.abs(f["innovation"]) <= 3 * f["innovation_sigma"]))  # noqa: E731
-            print(f"innovations {name}: inside 3 sigma {inside(h):.4f} (numpy {inside(g):.4f}); mean NIS "
-                  f"{h['nis'].mean():.4f} (numpy {g['nis'].mean():.4f})")
-        print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+        for p in paths[1:]:
+            print(f"{p} / compiled: {med[p][0] / med['compiled'][0]:.1f}x wall, {med[p][1] / med['compiled'][1]:.1f}x "
+                  f"CPU")
+        _compare(out["compiled"], out["python-driver"], "compiled vs python-driver")
+        if "reference" in out:
+            _compare(out["compiled"], out["reference"], "compiled vs reference")
+            _compare(out["python-driver"], out["reference"], "python-driver vs reference")
+        print(f"load average after: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     finally:
         shutil.rmtree(cache, ignore_errors=True)
 

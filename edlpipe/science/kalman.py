@@ -54,6 +54,7 @@ AIAA J. 3(8), 1445-1450.
 
 from __future__ import annotations
 
+import collections.abc
 from dataclasses import dataclass, field
 from typing import Callable, Protocol, Sequence, runtime_checkable
 
@@ -94,6 +95,9 @@ __all__ = [
     "rts_smooth",
     "LinearizedProcess",
     "iterated_smoother",
+    "InnovationTable",
+    "INNOVATION_KEYS",
+    "innovation_columns",
 ]
 
 # --------------------------------------------------------------------------------------------------------------
@@ -340,6 +344,57 @@ class Observation:
     t_meas: float | None = None
 
 
+INNOVATION_KEYS = ("t_s", "measurement", "component", "z", "h", "innovation", "innovation_sigma", "nis")
+"""The keys of an innovation row (:class:`FilterResult`), in the order of the ``innovations`` dataset."""
+
+
+class InnovationTable(collections.abc.Sequence):
+    """Innovation rows held as columns (arrays): a sequence of the row dicts :func:`run_filter` records.
+
+    Parameters
+    ----------
+    columns : dict
+        :data:`INNOVATION_KEYS` -> array of one value per row (``measurement``, ``component``: strings).
+    """
+
+    def __init__(self, columns: dict):
+        self.columns = {k: columns[k] for k in INNOVATION_KEYS}
+
+    def __len__(self) -> int:
+        return len(self.columns["t_s"])
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        return {k: (str(v[i]) if k in ("measurement", "component") else float(v[i])) for k, v in self.columns.items()}
+
+    @classmethod
+    def from_updates(cls, t, model, z, h, S, nis, labels, names, dims) -> "InnovationTable":
+        """Rows of updates j (time ``t[j]``, model index ``model[j]`` with ``dims[model[j]]`` components): one row per
+        component, in update then component order (as :func:`run_filter` records them); ``z``, ``h`` (N, m_max),
+        ``S`` (N, m_max, m_max) zero-padded; ``labels[i]``, ``names[i]``: model i's label and component names."""
+        model = np.asarray(model, int)
+        n_upd, m_max = np.shape(z) if np.ndim(z) == 2 else (0, 1)
+        m = np.asarray(dims, int)[model] if n_upd else np.zeros(0, int)
+        mask = np.arange(m_max)[None, :] < m[:, None]  # (N, m_max), row-major = update then component
+        rows, comp = np.nonzero(mask)
+        z, h = np.asarray(z, float)[mask], np.asarray(h, float)[mask]
+        sig = np.sqrt(np.asarray(S, float)[rows, comp, comp])
+        label = np.array([str(x) for x in labels] or [""], dtype=object)[model[rows]]
+        name_tab = np.array([[str(c) for c in nm] + [""] * (m_max - len(nm)) for nm in names] or [[""] * m_max],
+                            dtype=object)
+        return cls({"t_s": np.asarray(t, float)[rows], "measurement": label,
+                    "component": name_tab[model[rows], comp], "z": z, "h": h, "innovation": z - h,
+                    "innovation_sigma": sig, "nis": np.asarray(nis, float)[rows]})
+
+
+def innovation_columns(innovations) -> dict:
+    """The innovation rows of a :class:`FilterResult` as columns (:data:`INNOVATION_KEYS` -> sequence)."""
+    if isinstance(innovations, InnovationTable):
+        return dict(innovations.columns)
+    return {k: [row[k] for row in innovations] for k in INNOVATION_KEYS}
+
+
 @dataclass
 class FilterResult:
     """Output of :func:`run_filter`; arrays are indexed by epoch k = 0..N (epoch 0 is the initial state).
@@ -350,8 +405,9 @@ class FilterResult:
     X_prior, P_prior : predicted state (N+1, n) and covariance (N+1, n, n) at each epoch (epoch 0: initial)
     X_post, P_post : filtered state and covariance after the epoch's updates
     Phi : (N+1, n, n); ``Phi[k]`` maps epoch k-1 to epoch k (``Phi[0] = I``)
-    innovations : list of dict, one per measurement component (keys t_s, measurement, component, z, h,
-        innovation, innovation_sigma, nis)
+    innovations : sequence of dict, one per measurement component (keys :data:`INNOVATION_KEYS`): a list from
+        :func:`run_filter`, an :class:`InnovationTable` (the same rows held as columns) from the compiled loop of
+        :mod:`edlpipe.science.flight_filter`; :func:`innovation_columns` gives columns of either
     X_smooth, P_smooth : RTS-smoothed state and covariance (None unless smoothing was requested)
     """
 
@@ -361,7 +417,7 @@ class FilterResult:
     X_post: np.ndarray
     P_post: np.ndarray
     Phi: np.ndarray
-    innovations: list = field(default_factory=list)
+    innovations: Sequence = field(default_factory=list)
     X_smooth: np.ndarray | None = None
     P_smooth: np.ndarray | None = None
 

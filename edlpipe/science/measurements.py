@@ -35,13 +35,53 @@ Karlgaard, C. D., Tynis, J. A. (2019), NASA/CR, section 4 (landing-site coordina
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-__all__ = ["AxialAcceleration", "RadarAltimeter", "LandingSiteFix", "piecewise_sigma", "gain_state_sigma"]
+__all__ = ["AxialAcceleration", "RadarAltimeter", "LandingSiteFix", "piecewise_sigma", "gain_state_sigma",
+           "KernelForm", "KIND_AXIAL", "KIND_ALTIMETER"]
 
 _R, _THETA, _PHI, _V, _GAMMA, _PSI, _BIAS = range(7)
+
+KIND_AXIAL = 0
+""":class:`KernelForm` kind of :class:`AxialAcceleration` (params: H mode 0 numerical / 1 local gradient / 2 scale
+height, r_ref_m, scale_height_m)."""
+KIND_ALTIMETER = 1
+""":class:`KernelForm` kind of :class:`RadarAltimeter` (params: r_ground_m, then one code per component:
+0 altitude, 1 altitude rate)."""
+
+
+@dataclass(frozen=True)
+class KernelForm:
+    """A measurement model as the compiled 3-DOF filter loop evaluates it (:mod:`edlpipe.science.flight_filter`).
+
+    A model offers it through ``kernel_form()`` (None: the model has no compiled form, and the ``ekf`` stage runs
+    the Python driver with the model's own h, H and R). The loop knows the models of this module by ``kind`` and
+    evaluates the same formulas as their ``h`` and ``H``; the noise is evaluated before the loop by ``noise``.
+
+    Attributes
+    ----------
+    kind : int
+        :data:`KIND_AXIAL` or :data:`KIND_ALTIMETER`.
+    params : tuple of float
+        The model's constants for the kernel (see the kind).
+    m : int
+        Number of components.
+    noise : callable
+        ``noise(t (N,), z (N, m) or None) -> R (N, m, m)``: the model's ``R(t, z)`` (or ``R(t)``) at many times.
+    specific_drag, dlnrho_dh : callable or None
+        What an axial-acceleration model was bound to: the compiled loop evaluates the filter's own flight model,
+        so the stage uses this form only when they are the filter's.
+    """
+
+    kind: int
+    params: tuple
+    m: int
+    noise: Callable
+    specific_drag: Callable | None = None
+    dlnrho_dh: Callable | None = None
 
 
 def gain_state_sigma(t_s: float, switch_times_s, sigmas) -> float:
@@ -172,6 +212,27 @@ class AxialAcceleration:
         """Noise covariance (1, 1), (m/s^2)^2, at ``t_s`` for the measured value ``z``."""
         return np.array([[self.sigma(t_s, z) ** 2]])
 
+    def noise(self, t_s, z=None) -> np.ndarray:
+        """:meth:`R` at many times: ``t_s`` (N,), ``z`` (N, 1) or None -> (N, 1, 1) (the same formula)."""
+        t = np.asarray(t_s, float)
+        if self.sigma_gain_m_s2:
+            k = np.searchsorted(np.asarray(self.gain_switch_times_s, float), t, side="right")
+            base = np.asarray(self.sigma_gain_m_s2, float)[k]
+        else:
+            base = np.full(t.shape, self.sigma_m_s2)
+        if self.t_switch_s is not None and self.sigma_after_m_s2 is not None:
+            base = np.where(t >= self.t_switch_s, float(self.sigma_after_m_s2), base)
+        rel = (self.sigma_relative * np.abs(np.asarray(z, float).reshape(t.size, -1)[:, 0]) if z is not None
+               else np.zeros(t.shape))
+        return (np.hypot(base, rel) ** 2).reshape(t.size, 1, 1)
+
+    def kernel_form(self) -> KernelForm:
+        """The compiled filter loop's form of this model (:class:`KernelForm`, kind :data:`KIND_AXIAL`): h is the
+        specific force of the flight model it was bound to, H as :meth:`H` computes it."""
+        mode = 0.0 if self.numerical else (1.0 if self._dlnrho is not None else 2.0)
+        return KernelForm(KIND_AXIAL, (mode, self.r_ref_m, float(self.scale_height_m or 0.0)), 1, self.noise,
+                          specific_drag=self._drag, dlnrho_dh=self._dlnrho)
+
 
 class RadarAltimeter:
     """Radar-altimeter height and height rate above a spherical ground, Christian Eq. 17 (corrected).
@@ -211,6 +272,15 @@ class RadarAltimeter:
     def R(self, t_s: float) -> np.ndarray:
         """Diagonal noise covariance (m^2, (m/s)^2)."""
         return np.diag([self._sig[c] ** 2 for c in self.names])
+
+    def noise(self, t_s, z=None) -> np.ndarray:
+        """:meth:`R` at many times, (N, m, m)."""
+        return np.repeat(self.R(0.0)[None], np.size(t_s), axis=0)
+
+    def kernel_form(self) -> KernelForm:
+        """The compiled filter loop's form of this model (:class:`KernelForm`, kind :data:`KIND_ALTIMETER`)."""
+        codes = tuple(float(self._ALL.index(c)) for c in self.names)
+        return KernelForm(KIND_ALTIMETER, (self.r_ground_m,) + codes, len(self.names), self.noise)
 
 
 class LandingSiteFix:

@@ -58,6 +58,7 @@ from edlpipe.schema import Float, ListOf, Tuple
 from edlpipe.science import dynamics3dof as d3
 from edlpipe.science import kalman as kf
 from edlpipe.science.entry_state import SIGMA_KEYS
+from edlpipe.science.flight_filter import FlightProcessNoise, compiled_filter_forms
 from edlpipe.science.flight_model import DEFAULT_ATOL
 
 BIAS_ATOL = 1e-12
@@ -130,8 +131,10 @@ def _padded(H, n: int):
     return H_n
 
 
-def _observations(models, inputs, warn=None, n_states: int = 6) -> list:
-    obs = []
+def _samples(models, inputs, warn=None):
+    """Per model: (model, times (N,), z (N, m), R rows (N, m, m) or None, takes_z) of its samples inside its
+    window; models with none are dropped (with a warning)."""
+    out = []
     for m in models:
         df = inputs.get(m.input)
         label = m.label
@@ -148,16 +151,58 @@ def _observations(models, inputs, warn=None, n_states: int = 6) -> list:
         # has noise(df) (docs/CONTRACTS.md)
         takes_z = "z" in inspect.signature(m.R).parameters
         rows = m.noise(df) if isinstance(m, RowNoiseMeasurement) else None
+        out.append((m, t, z, rows, takes_z))
+    return out
+
+
+def _observations(models, inputs, warn=None, n_states: int = 6) -> list:
+    obs = []
+    for m, t, z, rows, takes_z in _samples(models, inputs, warn):
+        label = m.label
         for i, (ti, zi) in enumerate(zip(t, z)):
             R = rows[i] if rows is not None else m.R(float(ti), z=zi) if takes_z else m.R(float(ti))
             obs.append(kf.Observation(float(ti), zi, m.h, _padded(m.H, n_states), R, label, tuple(m.names)))
     return obs
 
 
+def _compiled_reconstruct(cfm, bound, forms, inputs, t0, X0, P0, t_nom, noise, *, iterations, smoother, rtol, atol,
+                          min_step, warn):
+    """:func:`reconstruct` in the compiled loop (:mod:`edlpipe.science.flight_filter`); None if it cannot run."""
+    from edlpipe.science.flight_filter import run_compiled_filter
+
+    samples = _samples(bound, inputs, warn)
+    form_of = {id(m): f for m, f in zip(bound, forms)}
+    models = [s[0] for s in samples]
+    m_max = max([form_of[id(m)].m for m in models] + [1])
+    ts, idx, zs, Rs = [], [], [], []
+    for i, (m, t, z, rows, takes_z) in enumerate(samples):
+        form = form_of[id(m)]
+        if z.shape[1] != form.m:
+            return None  # a model whose data and form disagree: the Python driver reports it
+        t = np.asarray(t, float)
+        R = (np.asarray(rows, float).reshape(len(t), form.m, form.m) if rows is not None
+             else form.noise(t, z if takes_z else None))
+        zp = np.zeros((len(t), m_max))
+        zp[:, :form.m] = z
+        Rp = np.zeros((len(t), m_max, m_max))
+        Rp[:, :form.m, :form.m] = R
+        ts.append(t)
+        idx.append(np.full(len(t), i))
+        zs.append(zp)
+        Rs.append(Rp)
+    cat = (lambda a, empty: np.concatenate(a) if a else empty)  # noqa: E731
+    return run_compiled_filter(
+        cfm, t0, X0, P0, cat(ts, np.zeros(0)), cat(idx, np.zeros(0, int)), cat(zs, np.zeros((0, m_max))),
+        cat(Rs, np.zeros((0, m_max, m_max))), [form_of[id(m)] for m in models],
+        labels=[m.label for m in models], names=[tuple(m.names) for m in models], noise=noise, extra_times=t_nom,
+        iterations=iterations, smoother=smoother, rel_step=kf.FD_REL_STEP, max_step=kf.FD_MAX_STEP,
+        min_step=min_step, rtol=rtol, atol=atol)
+
+
 def reconstruct(fm, t_nom: np.ndarray, X_nom: np.ndarray, models, inputs, *, X0=None, P0=None, stm="finite_difference",
                 iterations=1, smoother=False, q_diag=(0.0,) * 6, q_mode="spectral_density", q_start_s=None,
                 drag_noise=(), drag_noise_time_s=1.0, density_bias=None, density_bias_jumps=(), rtol=1e-10,
-                progress=None, warn=None):
+                progress=None, warn=None, driver="auto"):
     """Run the EKF (and smoother) with flight model ``fm`` over the measurements of ``models`` read from ``inputs``.
 
     Returns the :class:`edlpipe.science.kalman.FilterResult`; epochs are the measurement times and ``t_nom``
@@ -167,6 +212,10 @@ def reconstruct(fm, t_nom: np.ndarray, X_nom: np.ndarray, models, inputs, *, X0=
     ``density_bias_jumps`` = [(t_s, sigma), ...] add sigma^2 to var(b) at those times (a new source of drag-scale
     error: the parachute's C_D0, the switch from the measured profile to a model atmosphere).
     ``X0``/``P0`` are the 6-state prior either way.
+
+    ``driver``: "auto" runs the whole filter in one compiled loop (:mod:`edlpipe.science.flight_filter`) when the
+    flight model packs, the STM is "finite_difference" and every measurement model has a compiled form, else the
+    Python driver :func:`edlpipe.science.kalman.run_filter`; "python" always the latter (the two agree to rounding).
     """
     X0 = np.asarray(X_nom[0] if X0 is None else X0, float)
     n = 6
@@ -182,36 +231,27 @@ def reconstruct(fm, t_nom: np.ndarray, X_nom: np.ndarray, models, inputs, *, X0=
         min_step = np.array([0.0] * 6 + [kf.FD_MAX_STEP])  # b starts at 0: Christian's relative step would vanish
     env = _environment(fm)
     bound = [m.bind(env) for m in models]
+    jumps = [(float(tj), float(sj)) for tj, sj in density_bias_jumps] if n > 6 else []
+    noise = FlightProcessNoise(n, q_diag, q_mode, q_start_s, q_bias, _drag_noise_schedule(drag_noise),
+                               drag_noise_time_s, fm.drag_acceleration, jumps)
+    # the whole filter in one compiled loop when the flight model packs and every measurement model has a compiled
+    # form (edlpipe.science.flight_filter); otherwise, or if it meets a covariance it cannot factor, the Python driver
+    cfm = fm.compiled() if stm == "finite_difference" and driver == "auto" else None
+    forms = compiled_filter_forms(bound, env.specific_drag, env.dlnrho_dh) if cfm is not None else None
+    if forms is not None:
+        res = _compiled_reconstruct(cfm, bound, forms, inputs, float(t_nom[0]), X0, P0, t_nom, noise,
+                                    iterations=iterations, smoother=smoother, rtol=rtol, atol=atol, min_step=min_step,
+                                    warn=warn)
+        if res is not None:
+            if progress is not None:
+                progress(len(res.t), len(res.t))
+            return res
+        warn = None  # said once
     obs = _observations(bound, inputs, warn, n)
     # compiled when the model packs (edlpipe.science.flight_kernels), else stm.make_transition over fm.rhs
     transition = fm.transition_function(stm, rtol=rtol, atol=atol, min_step=min_step)
-    q = None
-    fractions = _drag_noise_schedule(drag_noise)
-    jumps = [(float(tj), float(sj)) for tj, sj in density_bias_jumps] if n > 6 else []
-    if np.any(np.asarray(q_diag) > 0) or fractions is not None or q_bias > 0 or jumps:
-        start = -np.inf if q_start_s is None else float(q_start_s)
-        q_const = np.concatenate([np.asarray(q_diag, dtype=float), np.zeros(n - 6)])
-
-        def q(ta, tb, X, Phi):
-            qd = np.zeros(n)
-            dt = tb - max(ta, start)  # q_diag: only the part of the step after q_start_s
-            if dt > 0:
-                qd += q_const * (dt / (tb - ta) if q_mode == "spectral_density" else 1.0)
-            if q_bias > 0:  # the density bias's driving noise, always (a spectral density)
-                qd[n - 1] = q_bias if q_mode == "spectral_density" else q_bias * (tb - ta)
-            if fractions is not None:
-                # drag-model error f * D/m, exponentially correlated over tau, as white noise of the same
-                # low-frequency density 2 tau (f D/m)^2 on V_r (m^2/s^3)
-                f = fractions(ta)
-                if f > 0:
-                    qd[3] += 2.0 * drag_noise_time_s * (f * float(fm.drag_acceleration(ta, X))) ** 2
-            Q = kf.process_noise(qd, tb - ta, Phi, q_mode) if qd.any() else np.zeros_like(Phi)
-            for tj, sj in jumps:  # an impulse of drag-scale uncertainty inside this step
-                if ta < tj <= tb:
-                    Q[n - 1, n - 1] += sj ** 2
-            return Q
-    return kf.run_filter(float(t_nom[0]), X0, P0, obs, transition, q=q, extra_times=t_nom, iterations=iterations,
-                         smoother=smoother, progress=progress)
+    return kf.run_filter(float(t_nom[0]), X0, P0, obs, transition, q=noise if noise.active else None,
+                         extra_times=t_nom, iterations=iterations, smoother=smoother, progress=progress)
 
 
 _INNOV_COLS = ["t_s", "measurement", "component", "z", "h", "innovation", "innovation_sigma", "nis"]
@@ -250,17 +290,11 @@ def _initial_sigmas(params, entry_state) -> np.ndarray:
 
 def _drag_noise_schedule(table):
     """``[[t_s, fraction], ...]`` (fraction of D/m from t_s on; times increasing, fractions >= 0: checked by the
-    parameter's schema) -> callable f(t), or None when empty."""
+    parameter's schema) -> (times, fractions) arrays, or None when empty."""
     if not table:
         return None
     rows = np.array([[float(t), float(f)] for t, f in table])
-    times, values = rows[:, 0], rows[:, 1]
-
-    def fraction(t):
-        i = np.searchsorted(times, t, side="right") - 1
-        return float(values[i]) if i >= 0 else 0.0
-
-    return fraction
+    return rows[:, 0].copy(), rows[:, 1].copy()
 
 
 def _run(inputs, params, ctx):
@@ -299,7 +333,7 @@ def _run(inputs, params, ctx):
         traj.attrs["units"] = {"ln_rho_bias": "1", "ln_rho_bias_sigma": "1"}
     traj.attrs["meta"] = {"estimate": "smoothed" if params.smoother else "filtered", "stm": params.stm,
                           "iterations": int(params.iterations), "n_innovations": len(res.innovations)}
-    innov = pd.DataFrame(res.innovations, columns=_INNOV_COLS)
+    innov = pd.DataFrame(kf.innovation_columns(res.innovations), columns=_INNOV_COLS)
     _warn_on_inconsistent_innovations(innov, ctx)
     innov.attrs["units"] = {"z": "SI (per component)", "h": "SI (per component)", "innovation": "SI (per component)",
                             "innovation_sigma": "SI (per component)", "nis": "1"}
@@ -378,7 +412,9 @@ EKF = Stage(
     named_inputs=NamedInputs("measurements", "input", doc="instrument datasets (e.g. accel, altimeter, doppler)"),
     outputs=("trajectory", "innovations"),
     params=_params() + (ENTRY_STATE_PARAM,) + FLIGHT_MODEL_PARAMS, validate=_validate,
-    code_modules=("edlpipe.science.kalman", "edlpipe.science.stm", "edlpipe.science.flight_model"),
+    code_modules=("edlpipe.science.kalman", "edlpipe.science.stm", "edlpipe.science.flight_model",
+                  "edlpipe.science.flight_filter", "edlpipe.science.flight_kernels", "edlpipe.science.kalman_core",
+                  "edlpipe.science.measurements"),
 )
 
 

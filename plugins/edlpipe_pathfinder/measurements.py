@@ -127,6 +127,10 @@ class PathfinderAccelAxial(ColumnMeasurement):
     def R(self, t, z=None):
         return self._bound().R(t, z)
 
+    def kernel_form(self):
+        """The compiled filter loop's form (edlpipe.science.measurements.KernelForm)."""
+        return self._bound().kernel_form()
+
 
 class PathfinderRadarAltimeter(ColumnMeasurement):
     """Radar altimeter height above the landing-site sphere and height rate (see module docstring)."""
@@ -154,6 +158,10 @@ class PathfinderRadarAltimeter(ColumnMeasurement):
 
     def R(self, t):
         return self._model.R(t)
+
+    def kernel_form(self):
+        """The compiled filter loop's form (edlpipe.science.measurements.KernelForm)."""
+        return self._model.kernel_form()
 
 
 def _window_params(start, end):
