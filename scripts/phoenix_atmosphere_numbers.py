@@ -7,6 +7,12 @@ and dynamic pressure at parachute deployment, Table 6 published / truth / recons
     python scripts/phoenix_atmosphere_numbers.py --ca-bias 0.03  # a flight simulated with C_A 3 % above nominal
     python scripts/phoenix_atmosphere_numbers.py --seeds 1 2     # other seeds (initial state drawn from the prior)
     python scripts/phoenix_atmosphere_numbers.py --weather 1 2   # other true atmospheres (phoenix_truth seeds)
+    python scripts/phoenix_atmosphere_numbers.py --summary --weather 1 2 3   # + the shipped flight, one line each
+    python scripts/phoenix_atmosphere_numbers.py --best-fit chi2 ...          # the ranking of the dispersed profiles
+
+``--summary`` prints one line per flight (the shipped one first: its truth is phoenix_truth with the default seed)
+instead of the full tables: surface-temperature error and 1-sigma, the density's max / rms error in 86.6-14.4 km,
+the lowest 3-sigma coverage of rho, p and T over every band, and the T max error in 60-14.4 km.
 """
 
 from __future__ import annotations
@@ -59,6 +65,29 @@ def report(label, session, truth, truth_events=None):
         print(pd.DataFrame(rows).to_string(index=False, float_format=lambda x: f"{x:.2f}"))
 
 
+def summary_line(label, session, truth):
+    ev = study.evaluate_atmosphere(session, truth, "atmosphere")
+    b = ev["bands"].set_index("band")
+    cover = min(float(b[c].min()) for c in ("rho_inside_3sigma", "p_inside_3sigma", "T_inside_3sigma"))
+    band = b.loc["86.6-14.4 km"]
+    dT = ev["surface_T_k"] - ev["surface_T_true_k"]
+    return {"flight": label, "surface T err K": dT, "surface T 1s K": ev["surface_T_sigma_k"],
+            "T truth K": ev["surface_T_true_k"], "rho max % (band)": 100 * band["rho_max_rel_err"],
+            "rho rms % (band)": 100 * band["rho_rms_rel_err"],
+            "T max K 60-14.4": float(b.loc["60-14.4 km", "T_max_abs_err_k"]),
+            "min 3s coverage %": 100 * cover, "best member": ev["meta"]["best_fit_member"]}
+
+
+def print_summary(rows):
+    df = pd.DataFrame(rows)
+    print(df.to_string(index=False, float_format=lambda x: f"{x:.2f}"))
+    e = df["surface T err K"].abs()
+    print(f"surface T: |error| <= 5 K in {int((e <= 5).sum())} of {len(df)} flights; max {e.max():.2f} K, rms "
+          f"{(df['surface T err K'] ** 2).mean() ** 0.5:.2f} K, mean {df['surface T err K'].mean():+.2f} K; density "
+          f"max error in the band <= 2 % in {int((df['rho max % (band)'] <= 2).sum())} of {len(df)}; lowest 3-sigma "
+          f"coverage {df['min 3s coverage %'].min():.2f} %")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--true-winds", action="store_true")
@@ -66,10 +95,31 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, nargs="*", default=[])
     ap.add_argument("--weather", type=int, nargs="*", default=[],
                     help="phoenix_truth seeds: other weather (temperature, pressure, winds) of the true atmosphere")
+    ap.add_argument("--best-fit", choices=("rms", "chi2", "predictive"), default=None,
+                    help="stages' best_fit (the ranking of the dispersed profiles; default: the pipeline's)")
+    ap.add_argument("--summary", action="store_true", help="one line per flight (shipped + --weather)")
     ap.add_argument("--work", type=Path, default=None)
     a = ap.parse_args(argv)
     work = a.work or Path(tempfile.mkdtemp(prefix="phoenix-atmosphere-"))
     extra = TRUE_WINDS if a.true_winds else []
+    if a.best_fit:
+        extra = extra + [f"stages.{s}.best_fit={a.best_fit}" for s in ("atmosphere_first_pass", "atmosphere")]
+    if a.summary:
+        shipped = Session(PHOENIX, work / "shipped", overrides=[parse_override(s) for s in extra])
+        shipped.run(until="events")
+        rows = [summary_line("shipped", shipped, pd.read_csv(SHIPPED / "truth.csv.gz", keep_default_na=False,
+                                                            na_values={"event": []}))]
+        for w in a.weather:
+            sim = [f'stages.simulate.atmosphere={{ name = "phoenix_truth", seed = {w} }}']
+            flight = study.simulate_flight(SIMULATE, work / f"weather{w}", work / f"weather{w}_sim", 20080525,
+                                           initial_state="target_landing", extra=sim)
+            sets = [f"stages.imu.source={flight.imu_file}", f"stages.radar.source={flight.radar_file}",
+                    *study.fix_overrides(flight, fix_error=False), *extra]
+            session = Session(PHOENIX, work / f"weather{w}_rec", overrides=[parse_override(s) for s in sets])
+            session.run(until="events")
+            rows.append(summary_line(f"weather {w}", session, flight.truth))
+        print_summary(rows)
+        return
     if a.ca_bias is None and not a.seeds and not a.weather:
         truth = pd.read_csv(SHIPPED / "truth.csv.gz", keep_default_na=False, na_values={"event": []})
         session = Session(PHOENIX, work / "shipped", overrides=[parse_override(s) for s in extra])

@@ -15,17 +15,29 @@ trajectory (entry to landing):
 3. Angles from the acceleration ratios ("ADB"): |a_n| / |a_x| = C_N / C_A (alpha_total, Mach) inverted.
 4. Dynamic pressure from the axial acceleration, q = m |a_x| / (S C_A), density rho = 2 q / V_air^2, while the
    capsule aerodynamics hold (t <= t_cut_s) and inside the band [band_bottom_m, band_top_m].
+   With ``smoothing_window_m`` > 0 the band's ln rho (and every Monte Carlo row of it) is smoothed by a
+   local-linear fit in altitude over that window (:func:`~edlpipe.science.atmosphere_blend.local_linear_smooth`):
+   it averages the accelerometer noise where the deceleration is small (the band top) and reproduces the
+   exponential trend exactly; Phoenix uses 1 km, 1/6 of the pre-flight dispersions' shortest correlation length.
 5. Blending (:mod:`edlpipe.science.atmosphere_blend`): the best-fitting dispersed profile of the pre-flight model,
    anchored at the band's edges, outside the band; pressure top-down from p = 0 at ``top_alt_m``; T = M p / (R rho);
-   Mach = V_air / a(T); q = 0.5 rho V_air^2 outside the band.
+   Mach = V_air / a(T); q = 0.5 rho V_air^2 outside the band. ``best_fit`` ranks the profiles: ``rms`` (the RMS
+   ln-density residual on a 250 m grid; the default), ``chi2`` (the residual's chi-square against the
+   reconstruction's own error covariance, estimated from its Monte Carlo rows on 2 km bins: the correlated C_A
+   bias, accelerometer bias and wind error weigh as they are correlated), or ``predictive`` (of the 100 best
+   ``rms`` fits, the one whose profile outside the band -- temperature below it, ln-density shape above it -- is
+   nearest the ensemble's Gaussian conditional prediction given the band,
+   :func:`~edlpipe.science.atmosphere_blend.conditional_prediction`). Whatever the ranking, the Monte Carlo rows
+   draw their member from the ``best_fit_pool`` best ``rms`` fits.
 
 Uncertainty: a seeded Monte Carlo (``uncertainty_samples`` rows) of the error sources through the whole nonlinear
 chain: the aerodynamic C_A bias (``aero_sigma_*``, Mach-dependent fraction, one draw per row), the residual
 accelerometer bias (one draw; from the filter's estimate sigma when ``imu_errors`` is wired), accelerometer noise
-(independent per epoch), the trajectory's speed error (``v_rel_sigma_m_s``, one draw scaling it), the wind error
-(the deviation of a randomly drawn dispersed profile's wind from the nominal, projected on the air velocity), and the
-blending (each row anchors a member drawn from the ``best_fit_pool`` best fits). The 1-sigma columns are the
-standard deviations of the rows about the best estimate (row 0: no perturbation, the best member).
+(with the correlation between epochs of the low-pass copy it was measured on, :func:`_noise_rows`), the
+trajectory's speed error (``v_rel_sigma_m_s``, one draw scaling it), the wind error (the deviation of a randomly
+drawn dispersed profile's wind from the nominal, projected on the air velocity), and the blending (each row anchors
+a member drawn from the ``best_fit_pool`` best ``rms`` fits). The 1-sigma columns are the standard deviations of the
+rows about the best estimate (row 0: no perturbation, the chosen member).
 """
 
 from __future__ import annotations
@@ -35,6 +47,7 @@ import numpy as np
 from edlpipe.contracts import DispersedAtmosphereModel
 from edlpipe.errors import DataError
 from edlpipe.science import atmosphere as atm
+from edlpipe.science import atmosphere_blend as ab
 from edlpipe.science import flow_angles as fa
 from edlpipe.science.atmosphere_blend import blend_ln_density, rank_members, top_down_pressure
 from edlpipe.science.quaternion import to_dcm
@@ -201,9 +214,6 @@ def run_atmosphere_relative(inputs, params, ctx):
     side = np.where(t < t[k_in[0]], 1, np.where(t > t[k_in[-1]], -1, 0))
     band = side == 0
     # -- 5. blending, pressure, temperature: best estimate (row 0) and Monte Carlo rows -----------------------------
-    order, rms = rank_members(h[band], np.log(np.where(band, 2.0 * q_acc / V_air**2, np.nan)[band]),
-                              lambda g: pre.members_ln_density(g))
-    pool = order[: max(1, min(params.best_fit_pool, order.size))]
     h_top = np.arange(np.ceil((h.max() + 1.0) / 500.0) * 500.0, params.top_alt_m + 1.0, 500.0)
     h_all = np.concatenate([h, h_top])
     side_all = np.concatenate([side, np.ones(h_top.size, int)])
@@ -213,25 +223,21 @@ def run_atmosphere_relative(inputs, params, ctx):
                                              np.concatenate([lat, np.full(h_top.size, lat[0])])), float)
     S = int(params.uncertainty_samples)
     rng = np.random.default_rng(np.random.SeedSequence(params.uncertainty_seed))
-    members = np.concatenate([[pool[0]], pool[rng.integers(0, pool.size, S)]])
-    ln_mem = pre.members_ln_density(h_all, np.unique(members))
-    ln_mem = ln_mem[np.searchsorted(np.unique(members), members)]
     # error sources (row 0 unperturbed)
     xi = rng.standard_normal((4, S + 1))
     xi[:, 0] = 0.0
     wind_members = rng.integers(0, pre.n_profiles, S + 1)
     v_sig_traj = traj["v_rel_sigma_m_s"].to_numpy(float)
     dV = xi[2][:, None] * v_sig_traj[None, :]
-    if wind_members is not None:
-        uniq = np.unique(wind_members)
-        me, mn = pre.members_wind(h, uniq)
-        idx = np.searchsorted(uniq, wind_members)
-        dwe, dwn = me[idx] - we[None, :], mn[idx] - wn[None, :]
-        dwe[0] = dwn[0] = 0.0
-        # air velocity changes by -dw; its component along the air velocity
-        u_n, u_e = v_air_ned[:, 0] / V_air, v_air_ned[:, 1] / V_air
-        dV = dV - (dwe * u_e[None, :] + dwn * u_n[None, :])
-    noise = rng.standard_normal((S + 1, n))
+    uniq = np.unique(wind_members)
+    me, mn = pre.members_wind(h, uniq)
+    idx = np.searchsorted(uniq, wind_members)
+    dwe, dwn = me[idx] - we[None, :], mn[idx] - wn[None, :]
+    dwe[0] = dwn[0] = 0.0
+    # air velocity changes by -dw; its component along the air velocity
+    u_n, u_e = v_air_ned[:, 0] / V_air, v_air_ned[:, 1] / V_air
+    dV = dV - (dwe * u_e[None, :] + dwn * u_n[None, :])
+    noise = _noise_rows(rng, t, band, S + 1, accel.attrs.get("meta", {}))
     noise[0] = 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
         dlnq = (xi[0][:, None] * frac[None, :] + xi[1][:, None] * bias_sigma / a_x[None, :]
@@ -239,6 +245,12 @@ def run_atmosphere_relative(inputs, params, ctx):
     V_s = V_air[None, :] + dV
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN outside the band (not used there)
         ln_rho_band = np.log(2.0 * q_acc)[None, :] + dlnq - 2.0 * np.log(V_s)
+    if params.smoothing_window_m > 0:
+        ln_rho_band[:, band] = ab.local_linear_smooth(h[band], ln_rho_band[:, band], params.smoothing_window_m)
+    best, pool, fit_info = _select(h, band, ln_rho_band, pre, params)
+    members = np.concatenate([[best], pool[rng.integers(0, pool.size, S)]])
+    uniq_m = np.unique(members)
+    ln_mem = pre.members_ln_density(h_all, uniq_m)[np.searchsorted(uniq_m, members)]
     ln_rec = np.concatenate([np.where(band[None, :], ln_rho_band, 0.0), np.zeros((S + 1, h_top.size))], axis=1)
     ln_rho = blend_ln_density(h_all, ln_rec, ln_mem, side_all, params.anchor_window_m)
     rho_all = np.exp(ln_rho)
@@ -274,8 +286,8 @@ def run_atmosphere_relative(inputs, params, ctx):
     meta = {
         "method": "atmosphere_relative", "pass": "second (prior reconstruction)" if prior is not None else
         "first (pre-flight nominal)", "band_m": [params.band_bottom_m, params.band_top_m],
-        "band_t_s": [float(t[k_in[0]]), float(t[k_in[-1]])], "best_fit_member": int(pool[0]),
-        "best_fit_rms_ln_rho": float(rms[pool[0]]), "best_fit_pool": [int(x) for x in pool],
+        "band_t_s": [float(t[k_in[0]]), float(t[k_in[-1]])], "best_fit_member": int(best),
+        "best_fit_pool": [int(x) for x in pool], **fit_info,
         "top_alt_m": params.top_alt_m, "p_top_pa": 0.0, "molar_mass_kg_kmol": M_kg, "gamma": params.gamma,
         "accel_bias_body_m_s2": [float(x) for x in b_body], "accel_bias_sigma_m_s2": float(bias_sigma),
         "uncertainty": f"Monte Carlo, {S} rows, seed {params.uncertainty_seed}",
@@ -286,6 +298,86 @@ def run_atmosphere_relative(inputs, params, ctx):
     atmos.attrs["units"] = {"mach": "1", "source": "1"}
     rel.attrs["units"] = {"mach": "1", "mach_sigma": "1", "mach_ambient": "1", "C_A": "1", "source": "1"}
     return {"atmosphere": atmos, "relative": rel}
+
+
+PREDICTIVE_CANDIDATES = 100
+FEATURE_STEP_M = 2000.0
+BELOW_STEP_M = 1000.0
+ABOVE_STEP_M = 4000.0
+
+
+def _binned(hb, Y, step):
+    """Means of the rows ``Y`` (S, k) over consecutive ``step``-thick altitude bins of the sorted ``hb``."""
+    edges = np.arange(hb[0], hb[-1] + step, step)
+    k = np.searchsorted(hb, edges[:-1])
+    k = np.unique(k[k < hb.size])
+    cnt = np.diff(np.append(k, hb.size))
+    return np.add.reduceat(hb, k) / cnt, np.add.reduceat(Y, k, axis=1) / cnt[None, :]
+
+
+def _select(h, band, rows, pre, params):
+    """The dispersed profile used outside the band, the pool the Monte Carlo rows draw from, and meta."""
+    hb = h[band]
+    o = np.argsort(hb, kind="stable")
+    hb, Y = hb[o], rows[:, band][:, o]
+    P = max(1, int(params.best_fit_pool))
+    method = params.best_fit
+    order, rms = rank_members(hb, Y[0], lambda g: pre.members_ln_density(g))
+    info = {"best_fit_method": method}
+    if method == "rms":
+        pool = order[:P]
+        info["best_fit_rms_ln_rho"] = float(rms[pool[0]])
+        return int(pool[0]), pool, info
+    # the reconstruction's error covariance from its own Monte Carlo rows, on 2 km bins of the band
+    g, Yg = _binned(hb, Y, FEATURE_STEP_M)
+    E = Yg[1:] - Yg[0]
+    C = E.T @ E / E.shape[0]
+    C = C + np.eye(g.size) * (1e-9 * np.trace(C) / g.size + 1e-12)
+    F = pre.members_ln_density(g)
+    if method == "chi2":
+        chi2 = ab.band_chi2(F, Yg[0], C)
+        best = int(np.argmin(chi2))
+        info.update({"best_fit_chi2_dof": float(chi2[best] / g.size), "best_fit_rms_ln_rho": float(rms[best])})
+        return best, order[:P], info
+    below = np.arange(h.min(), hb[0], BELOW_STEP_M)
+    above = np.arange(hb[-1] + ABOVE_STEP_M, h.max() + ABOVE_STEP_M, ABOVE_STEP_M)
+    X = np.concatenate([pre.members_temperature(below),
+                        pre.members_ln_density(above) - pre.members_ln_density(hb[-1:])], axis=1)
+    groups = np.r_[np.zeros(below.size, int), np.ones(above.size, int)]
+    x_hat, sd = ab.conditional_prediction(F, X, Yg[0], C)
+    near, dist = ab.predictive_choice(order[:PREDICTIVE_CANDIDATES], X, x_hat, sd, groups)
+    info.update({"best_fit_rms_ln_rho": float(rms[near[0]]), "predicted_surface_T_k": float(x_hat[0]),
+                 "predicted_surface_T_sigma_k": float(sd[0]), "best_fit_distance": float(dist[0])})
+    return int(near[0]), order[:P], info
+
+
+def _noise_rows(rng, t, band, rows, meta):
+    """Unit-variance accelerometer-noise rows at the epochs ``t`` (zero outside the band).
+
+    The accelerations are the zero-phase Butterworth low-pass copy (``lowpass_order``, ``lowpass_cutoff_hz``,
+    ``lowpass_fs_hz`` in the input's meta) of white sensor noise, so the noise of neighbouring 20 Hz epochs is
+    correlated (about 0.4 at 50 ms for 5 Hz, order 2): white noise on a uniform grid (half the epoch spacing)
+    over the band's time span is
+    filtered in the frequency domain with the filter's two-pass gain ``|H(f)|^2 = 1 / (1 + (f / fc)^(2 order))``,
+    normalised to unit variance and interpolated to the epochs. Without that meta: independent per epoch."""
+    out = np.zeros((rows, t.size))
+    tb = t[band]
+    order, fc = meta.get("lowpass_order"), meta.get("lowpass_cutoff_hz")
+    if not order or not fc or tb.size < 2:
+        out[:, band] = rng.standard_normal((rows, tb.size))
+        return out
+    dt = 0.5 * float(np.median(np.diff(tb)))  # regular epochs fall on the grid; Nyquist far above fc
+    m = int(np.ceil((tb.max() - tb.min()) / dt)) + 2
+    nfft = 1 << int(np.ceil(np.log2(2 * m)))  # zero-padded: no wrap-around correlation
+    f = np.fft.rfftfreq(nfft, dt)
+    gain = 1.0 / (1.0 + (f / float(fc)) ** (2 * int(order)))
+    w = np.fft.irfft(np.fft.rfft(rng.standard_normal((rows, nfft)), axis=1) * gain[None, :], nfft, axis=1)[:, :m]
+    w /= np.sqrt(np.sum(gain**2 * np.where((f > 0) & (f < f[-1]), 2.0, 1.0)) / nfft)  # unit variance
+    grid = tb.min() + dt * np.arange(m)
+    k = np.clip(np.searchsorted(grid, tb) - 1, 0, m - 2)
+    u = (tb - grid[k]) / dt
+    out[:, band] = w[:, k] * (1.0 - u) + w[:, k + 1] * u
+    return out
 
 
 def _wind_sigma(pre, h) -> np.ndarray:

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rank_members", "blend_ln_density", "top_down_pressure"]
+__all__ = ["rank_members", "band_grid", "band_chi2", "conditional_prediction", "predictive_choice",
+           "local_linear_smooth", "blend_ln_density", "top_down_pressure"]
 
 
 def rank_members(alt_band_m, ln_rho_band, members_ln_rho_at, grid_step_m: float = 250.0):
@@ -54,6 +55,133 @@ def rank_members(alt_band_m, ln_rho_band, members_ln_rho_at, grid_step_m: float 
     res = members_ln_rho_at(grid) - target[None, :]
     rms = np.sqrt(np.mean(res * res, axis=1))
     return np.argsort(rms, kind="stable"), rms
+
+
+def band_grid(alt_band_m, step_m: float):
+    """Uniform altitude grid over the band samples' span (at least two points), m."""
+    h = np.asarray(alt_band_m, float)
+    grid = np.arange(h.min(), h.max(), step_m)
+    return grid if grid.size >= 2 else np.array([h.min(), h.max()])
+
+
+def band_chi2(members_ln_rho, ln_rho_obs, cov):
+    """Chi-square of every member's band residual against the reconstruction's own error covariance.
+
+    Parameters
+    ----------
+    members_ln_rho : ndarray (N, k)
+        ln density of the dispersed profiles on the band grid.
+    ln_rho_obs : ndarray (k,)
+        Reconstructed ln density on the same grid.
+    cov : ndarray (k, k)
+        Covariance of the reconstruction's ln-density error on the grid (correlated parts -- the C_A bias, the
+        accelerometer bias, the wind error -- and the independent noise), e.g. from its Monte Carlo rows.
+
+    Returns
+    -------
+    ndarray (N,)
+        ``r_j^T C^-1 r_j`` with ``r_j = obs - member_j``.
+    """
+    L = np.linalg.cholesky(np.asarray(cov, float))
+    r = np.asarray(ln_rho_obs, float)[None, :] - np.asarray(members_ln_rho, float)
+    w = np.linalg.solve(L, r.T)
+    return np.sum(w * w, axis=0)
+
+
+def conditional_prediction(features, outside, obs, obs_cov):
+    """Gaussian conditioning over the ensemble: what the band says about the profile outside it.
+
+    The ensemble (N members) gives the joint mean and covariance of the band features ``f`` (ln density on the
+    band grid) and the outside quantities ``x`` (e.g. temperature below the band, ln density above it). With the
+    reconstruction ``y = f + e``, ``e ~ N(0, obs_cov)``, the best linear (for a Gaussian ensemble: conditional)
+    estimate of the outside profile and its 1-sigma are
+
+        x_hat = mean_x + C_xf (C_ff + obs_cov)^-1 (y - mean_f),
+        var   = diag(C_xx - C_xf (C_ff + obs_cov)^-1 C_fx)
+
+    (the Kalman update with the ensemble covariance; Evensen 2003).
+
+    Parameters
+    ----------
+    features : ndarray (N, k)
+    outside : ndarray (N, m)
+    obs : ndarray (k,)
+    obs_cov : ndarray (k, k)
+
+    Returns
+    -------
+    x_hat, sd : ndarray (m,)
+    """
+    F = np.asarray(features, float)
+    X = np.asarray(outside, float)
+    dF = F - F.mean(axis=0)
+    dX = X - X.mean(axis=0)
+    n = F.shape[0] - 1
+    S = dF.T @ dF / n + np.asarray(obs_cov, float)
+    Cxf = dX.T @ dF / n
+    G = np.linalg.solve(S, Cxf.T).T
+    x_hat = X.mean(axis=0) + G @ (np.asarray(obs, float) - F.mean(axis=0))
+    var = np.sum(dX * dX, axis=0) / n - np.sum(G * Cxf, axis=1)
+    return x_hat, np.sqrt(np.clip(var, 1e-30, None))
+
+
+def predictive_choice(candidates, outside, x_hat, sd, groups=None):
+    """Among ``candidates`` (member indices, e.g. the best band fits), the one whose outside profile is nearest
+    the conditional prediction: the smallest mean of ``((x_j - x_hat) / sd)^2`` per group of outside quantities
+    (``groups``: an integer label per column, e.g. 0 below the band, 1 above; each group weighs equally).
+
+    Returns the candidates ordered nearest first and their distances."""
+    c = np.asarray(candidates, int)
+    z = (np.asarray(outside, float)[c] - x_hat[None, :]) / sd[None, :]
+    g = np.zeros(z.shape[1], int) if groups is None else np.asarray(groups, int)
+    d = sum(np.mean(z[:, g == k] ** 2, axis=1) for k in np.unique(g))
+    o = np.argsort(d, kind="stable")
+    return c[o], d[o]
+
+
+def local_linear_smooth(alt_m, y, window_m: float):
+    """Local-linear smoothing in altitude: at every sample, the value at its altitude of the least-squares line
+    through the samples within ``window_m / 2`` of it (a boxcar-weighted local regression).
+
+    A line is reproduced exactly, also at the ends of the data where the window is one-sided, so the exponential
+    decrease of density (ln rho nearly linear in altitude) is not biased by the smoothing; structure of vertical
+    wavelength lambda is attenuated by about sinc(window / lambda) (2 % at lambda = 10 window).
+
+    Parameters
+    ----------
+    alt_m : ndarray (n,)
+        Sample altitudes (any order), m.
+    y : ndarray (S, n) or (n,)
+        Values (one series per row), e.g. ln density and its Monte Carlo rows.
+    window_m : float
+        Full width of the window, m.
+
+    Returns
+    -------
+    ndarray like ``y``
+    """
+    h = np.asarray(alt_m, float)
+    Y = np.atleast_2d(np.asarray(y, float))
+    o = np.argsort(h, kind="stable")
+    hs, Ys = h[o], Y[:, o]
+    x = hs - hs.mean()  # conditioning of the sums
+    lo = np.searchsorted(hs, hs - 0.5 * window_m, side="left")
+    hi = np.searchsorted(hs, hs + 0.5 * window_m, side="right")
+
+    def wsum(v):  # windowed sums via cumulative sums, for v (n,) or (S, n)
+        c = np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(v, axis=-1)], axis=-1)
+        return c[..., hi] - c[..., lo]
+
+    n0, s1, s2 = wsum(np.ones_like(x)), wsum(x), wsum(x * x)
+    t0, t1 = wsum(Ys), wsum(Ys * x[None, :])
+    det = n0 * s2 - s1 * s1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = (s2 * t0 - s1 * t1) / det
+        b = (n0 * t1 - s1 * t0) / det
+    sm = np.where(det[None, :] > 1e-12 * n0[None, :] ** 2 * (window_m**2 + 1.0), a + b * x[None, :], t0 / n0)
+    out = np.empty_like(Ys)
+    out[:, o] = sm
+    return out.reshape(np.shape(y))
 
 
 def blend_ln_density(alt_m, ln_rho_rec, member_ln_rho, side, window_m: float = 2000.0):

@@ -131,6 +131,51 @@ def test_density_within_2_percent_in_the_band_when_the_winds_are_known(shipped_t
     b = _print("shipped flight, the simulator's winds", ev)
     assert b.loc["86.6-14.4 km", "rho_max_rel_err"] < 0.02
     assert b.loc["86.6-14.4 km", "rho_inside_3sigma"] >= 0.99
+    # the band top (accelerometer noise at ~0.27 m/s^2) after the 1 km local-linear smoothing: 1.60 % before
+    assert b.loc["86.6-60 km", "rho_max_rel_err"] < 0.01
+
+
+def test_smoothing_averages_the_band_top_noise_and_its_sigma_follows(shipped, shipped_true_winds):
+    """smoothing_window_m = 0 against the pipeline's 1000 m (the simulator's winds, so that the band top's
+    accelerometer noise is the largest error): the error and the 1-sigma at 80-86.6 km both shrink, and the truth
+    stays inside 3-sigma (the Monte Carlo noise rows carry the low-pass copy's correlation and the same smoothing)."""
+    session, truth = shipped_true_winds
+    _, _, cache = shipped
+    off = Session(PHOENIX, cache, overrides=[parse_override(s) for s in TRUE_WINDS + [
+        f"stages.{st}.smoothing_window_m=0.0" for st in ("atmosphere_first_pass", "atmosphere")]])
+    off.run(until="atmosphere")
+    rows = []
+    for label, sess in (("smoothed 1 km", session), ("not smoothed", off)):
+        a = sess.load_dataset("atmosphere")
+        top = a[(a["alt_m"] >= 80e3) & (a["alt_m"] <= 86.6e3) & (a["source"] == "reconstructed")]
+        reg = truth[truth["event"] == ""]
+        rho_t = np.exp(np.interp(top["t_s"], reg["t_s"], np.log(reg["rho_kg_m3"])))
+        err = (top["rho_kg_m3"] - rho_t).to_numpy()
+        rows.append((np.max(np.abs(err) / rho_t), np.median(top["rho_sigma_kg_m3"] / top["rho_kg_m3"]),
+                     np.mean(np.abs(err) <= 3 * top["rho_sigma_kg_m3"])))
+        print(f"\n{label}: 80-86.6 km density max error {100 * rows[-1][0]:.2f} %, median 1-sigma "
+              f"{100 * rows[-1][1]:.2f} %, inside 3-sigma {100 * rows[-1][2]:.1f} %")
+    (e_on, s_on, in_on), (e_off, s_off, in_off) = rows
+    assert e_on < 0.5 * e_off and s_on < s_off
+    assert in_on >= 0.99 and in_off >= 0.99
+
+
+@pytest.mark.parametrize("best_fit", ["chi2", "predictive"])
+def test_other_rankings_of_the_dispersed_profiles_keep_the_sigma_honest(shipped, best_fit):
+    """best_fit = 'chi2' (against the reconstruction's own error covariance) and 'predictive' (the best fit nearest
+    the ensemble's conditional prediction outside the band) on the shipped flight: the truth inside 3-sigma in every
+    band; the surface temperature printed (neither meets the 5 K robustly over many weathers: docs/phoenix.md)."""
+    _, truth, cache = shipped
+    session = Session(PHOENIX, cache, overrides=[parse_override(f"stages.{st}.best_fit={best_fit}")
+                                                 for st in ("atmosphere_first_pass", "atmosphere")])
+    session.run(until="events")
+    ev = study.evaluate_atmosphere(session, truth)
+    b = _print(f"shipped flight, best_fit = {best_fit}", ev)
+    assert ev["meta"]["best_fit_method"] == best_fit
+    assert (b[["rho_inside_3sigma", "p_inside_3sigma", "T_inside_3sigma"]] >= 0.99).all().all(), b
+    assert abs(ev["surface_T_k"] - ev["surface_T_true_k"]) <= 3 * ev["surface_T_sigma_k"]
+    if best_fit == "predictive":
+        assert 225.0 < ev["meta"]["predicted_surface_T_k"] < 240.0 and ev["meta"]["predicted_surface_T_sigma_k"] > 0
 
 
 def test_table6_published_truth_and_reconstructed(shipped):

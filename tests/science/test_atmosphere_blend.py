@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from edlpipe.science import flow_angles as fa
+from edlpipe.science import atmosphere_blend as ab
 from edlpipe.science.atmosphere_blend import blend_ln_density, rank_members, top_down_pressure
 from edlpipe.science.atmosphere_profile import R_UNIVERSAL_J_KMOL_K
 from edlpipe.science.dispersed_atmosphere import DispersedAtmosphere, gauss_markov_draws
@@ -136,3 +137,66 @@ def test_adb_angle_sigmas_are_the_first_order_propagation():
     d_phi = [(x - y) / (2 * h) for x, y in zip(angles(at, phi + h), angles(at, phi - h))]
     for got, i in ((sa, 0), (sb, 1)):
         assert np.allclose(got, np.hypot(d_at[i] * s_at, d_phi[i] * s_a / n), rtol=1e-5)
+
+
+def test_local_linear_smoothing_keeps_lines_and_long_waves_and_averages_noise():
+    h = np.linspace(14.4e3, 86.6e3, 3000)  # 24 m spacing: ~41 samples per 1 km window
+    line = -h / 7000.0 + 3.0
+    assert np.allclose(ab.local_linear_smooth(h, line, 1000.0), line, atol=1e-10)  # also at both (one-sided) ends
+    wave = 0.02 * np.sin(2 * np.pi * h / 10e3)  # lambda = 10 windows: attenuated by ~sinc(0.1) = 1.6 %
+    assert np.max(np.abs(ab.local_linear_smooth(h, line + wave, 1000.0) - line - wave)) < 0.02 * 0.025
+    noise = np.random.default_rng(1).standard_normal((200, h.size))
+    inner = (h > 16e3) & (h < 85e3)
+    sm = ab.local_linear_smooth(h[::-1], noise[:, ::-1], 1000.0)[:, ::-1]  # any sample order
+    assert np.std(sm[:, inner]) == pytest.approx(1 / np.sqrt(1000.0 / (h[1] - h[0])), rel=0.05)
+
+
+def test_band_chi2_is_the_mahalanobis_distance_of_the_residual():
+    rng = np.random.default_rng(2)
+    A = rng.standard_normal((6, 6))
+    C = A @ A.T + 0.1 * np.eye(6)
+    members, obs = rng.standard_normal((9, 6)), rng.standard_normal(6)
+    r = obs[None, :] - members
+    assert np.allclose(ab.band_chi2(members, obs, C), np.einsum("ni,ij,nj->n", r, np.linalg.inv(C), r))
+
+
+def test_conditional_prediction_is_the_gaussian_conditional_of_the_ensemble():
+    # x = 2 f1 - f2 + e (sd 0.5), f ~ N(0, I): given y = f + noise (cov R), E[x | y] and its sd are analytic
+    rng = np.random.default_rng(3)
+    F = rng.standard_normal((200000, 2))
+    X = (2 * F[:, 0] - F[:, 1] + 0.5 * rng.standard_normal(F.shape[0]))[:, None]
+    R = np.diag([0.25, 1.0])
+    y = np.array([1.0, -0.5])
+    x_hat, sd = ab.conditional_prediction(F, X, y, R)
+    b = np.array([2.0, -1.0])
+    G = b @ np.linalg.inv(np.eye(2) + R)
+    assert x_hat[0] == pytest.approx(G @ y, abs=0.02)
+    assert sd[0] == pytest.approx(np.sqrt(b @ b + 0.25 - G @ b), rel=0.01)
+    order, dist = ab.predictive_choice([0, 1, 2], np.array([[3.0, 0.0], [1.0, 9.0], [0.0, 0.0]]),
+                                       np.zeros(2), np.ones(2), groups=[0, 1])
+    assert list(order) == [2, 0, 1] and np.allclose(dist, [0.0, 9.0, 82.0])
+
+
+def test_monte_carlo_accelerometer_noise_has_the_low_pass_copys_correlation():
+    """The Monte Carlo noise rows of method atmosphere_relative against white noise through the pipeline's own
+    zero-phase Butterworth (scipy.signal.sosfiltfilt, order 2, 5 Hz at 200 Hz), sampled at the 20 Hz epochs."""
+    from scipy import signal
+
+    from edlpipe.adapters.atmosphere_relative import _noise_rows
+
+    t = np.arange(0.0, 60.0, 0.05)
+    band = (t > 5.0) & (t < 55.0)
+    meta = {"lowpass_order": 2, "lowpass_cutoff_hz": 5.0, "lowpass_fs_hz": 200.0}
+    rows = _noise_rows(np.random.default_rng(4), t, band, 400, meta)
+    assert np.all(rows[:, ~band] == 0.0)
+    r = rows[:, band]
+    sos = signal.butter(2, 5.0, fs=200.0, output="sos")
+    ref = signal.sosfiltfilt(sos, np.random.default_rng(5).standard_normal((50, 20000)), axis=1)[:, 1000:-1000:10]
+    ref /= ref.std()
+    assert r.std() == pytest.approx(1.0, rel=0.03)
+    for lag in (1, 2, 3):
+        expected = np.mean(ref[:, lag:] * ref[:, :-lag])
+        assert np.mean(r[:, lag:] * r[:, :-lag]) == pytest.approx(expected, abs=0.03)
+    assert np.mean(ref[:, 1:] * ref[:, :-1]) > 0.3  # the correlation the independent model missed
+    white = _noise_rows(np.random.default_rng(4), t, band, 400, {})
+    assert abs(np.mean(white[:, band][:, 1:] * white[:, band][:, :-1])) < 0.02
