@@ -15,7 +15,10 @@ Artefacts of entry accelerometer records and how each is found here:
   (Withers et al. 2003, section 3.1); everything from then on is removed, :func:`detect_impact`.
 
 Removed samples are filled by linear interpolation between the nearest good samples (:func:`fill_linear`),
-as Withers et al. did. Everything is vectorised: the rolling median is :func:`scipy.ndimage.median_filter`.
+as Withers et al. did. Everything is vectorised: the rolling median (:func:`rolling_median`) is numpy's
+``sliding_window_view`` over edge-padded data, each window's middle order statistic, the same values as
+``scipy.ndimage.median_filter(y, size, mode="nearest")`` (tested equal); scipy.ndimage is not imported because its
+import costs ~0.1-0.15 s of every cold run, more than the filtering.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 __all__ = [
     "MAD_TO_SIGMA",
     "runs",
+    "rolling_median",
     "zero_dropout_mask",
     "switch_window_mask",
     "hampel_mask",
@@ -43,6 +47,28 @@ def runs(mask) -> tuple[np.ndarray, np.ndarray]:
     starts = np.flatnonzero(edges == 1)
     ends = np.flatnonzero(edges == -1)
     return starts, ends - starts
+
+
+def rolling_median(y, size: int, block: int = 1 << 20) -> np.ndarray:
+    """Centred rolling median over ``size`` (odd) samples, the ends padded with the first/last value.
+
+    ``out[i] = median(y[i - size // 2], ..., y[i + size // 2])`` with ``y[j] = y[0]`` for j < 0 and ``y[-1]``
+    beyond the end: ``scipy.ndimage.median_filter(y, size=size, mode="nearest")``. ``y`` must be finite (a NaN
+    makes its windows NaN). Windows are taken in blocks of about ``block`` values to bound the memory.
+    """
+    y = np.asarray(y, dtype=float)
+    if size < 1 or size % 2 == 0:
+        raise ValueError(f"rolling_median: size must be odd and >= 1; got {size}")
+    if y.size == 0 or size == 1:
+        return y.copy()
+    half = size // 2
+    padded = np.pad(y, half, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, size)
+    out = np.empty(y.size)
+    step = max(1, block // size)
+    for i in range(0, y.size, step):  # loop over blocks of ~1e6 values, not samples
+        out[i:i + step] = np.sort(windows[i:i + step], axis=1)[:, half]  # the middle order statistic
+    return out
 
 
 def zero_dropout_mask(y, half_window: int = 4, min_level: float = 0.01) -> np.ndarray:
@@ -65,11 +91,9 @@ def zero_dropout_mask(y, half_window: int = 4, min_level: float = 0.01) -> np.nd
     good = np.isfinite(y) & ~zero
     if not good.any():
         return np.zeros_like(zero)
-    from scipy.ndimage import median_filter  # imported on use: not at CLI start or in a cached run
-
     idx = np.arange(y.size)
     y_f = np.interp(idx, idx[good], y[good])
-    level = median_filter(np.abs(y_f), size=2 * half_window + 1, mode="nearest")
+    level = rolling_median(np.abs(y_f), 2 * half_window + 1)
     return zero & (level > min_level)
 
 
@@ -117,13 +141,11 @@ def hampel_mask(y, half_window: int = 8, n_sigma: float = 6.0, floor: float = 0.
     max_run : int
         Longest run of consecutive outliers still called isolated spikes.
     """
-    from scipy.ndimage import median_filter
-
     y = np.asarray(y, dtype=float)
     size = 2 * half_window + 1
-    med = median_filter(y, size=size, mode="nearest")
+    med = rolling_median(y, size)
     dev = np.abs(y - med)
-    mad = median_filter(dev, size=size, mode="nearest")
+    mad = rolling_median(dev, size)
     out = dev > np.maximum(n_sigma * MAD_TO_SIGMA * mad, floor)
     starts, lengths = runs(out)
     long_runs = lengths > max_run

@@ -127,3 +127,22 @@ def test_impact_single_spike_is_not_impact():
 def test_fill_linear_requires_good_samples():
     with pytest.raises(ValueError):
         D.fill_linear(np.arange(3.0), np.full(3, np.nan), np.zeros(3, bool))
+
+
+@pytest.mark.parametrize("n, size", [(1, 3), (2, 17), (5, 9), (16, 17), (17, 17), (18, 17), (500, 1), (500, 9),
+                                     (6000, 17), (6000, 101)])
+def test_rolling_median_equals_scipy_median_filter(n, size):
+    # the independent reference: scipy.ndimage.median_filter with the ends padded by the edge values
+    from scipy.ndimage import median_filter
+
+    rng = np.random.default_rng(n + size)
+    y = rng.normal(size=n)
+    q = np.round(rng.normal(size=n) * 4) / 4  # quantised record: many ties
+    for x in (y, q, np.abs(q)):
+        assert np.array_equal(D.rolling_median(x, size), median_filter(x, size=size, mode="nearest"))
+    assert np.array_equal(D.rolling_median(y, size, block=7), median_filter(y, size=size, mode="nearest"))
+
+
+def test_rolling_median_refuses_even_size():
+    with pytest.raises(ValueError, match="odd"):
+        D.rolling_median(np.zeros(10), 4)
