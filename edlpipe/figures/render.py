@@ -20,12 +20,18 @@ import warnings
 __all__ = ["png_bytes", "render_png"]
 
 
+PNG_COMPRESS_LEVEL = 3
+"""zlib level of the PNG files. PNG is lossless: every level gives the same pixels. Level 3 encodes the five
+Pathfinder figures in 175 ms of CPU instead of 282 ms at PIL's default 6, for files 5 % larger (min of 3 rounds;
+levels 1-3 cost the same: the time left is PIL's per-row filter choice); level 9 would take 0.9 s."""
+
+
 def png_bytes(fig, dpi: int) -> bytes:
     """The figure (a matplotlib Figure, or a zero-argument callable that builds one) as PNG bytes at ``dpi``."""
     if callable(fig):
         fig = fig()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return buf.getvalue()
 
 

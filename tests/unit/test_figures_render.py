@@ -53,3 +53,18 @@ def test_rendering_uses_forked_workers(monkeypatch):
     assert calls == [2]
     render_png(_figures(3), 60, 1)
     assert calls == [2]  # one worker: serial, in this process
+
+
+def test_png_compression_level_keeps_the_pixels():
+    # png_bytes encodes at a faster zlib level than PIL's default; PNG is lossless, so the image is the same
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    fig = _builder(2)()
+    default = io.BytesIO()
+    fig.savefig(default, format="png", dpi=80)
+    ours = png_bytes(fig, 80)
+    assert ours[:8] == b"\x89PNG\r\n\x1a\n"
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(ours))), np.asarray(Image.open(default)))
