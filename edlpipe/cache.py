@@ -8,9 +8,11 @@ Layout of a cache folder::
     tmp/                                    entries being written (renamed into entries/ when complete)
     locks/<key>.lock                        one lock file per entry (fcntl.flock)
     state/<pipeline>.json                   what each stage's key was made of at its last run (for `status`)
+    memo/file-hashes.json                   SHA-256 of files already read, with their time stamps (HashMemo)
 
 An entry counts only if its manifest parses, has the expected shape, and every file it lists exists with the
-recorded size and checksum; anything else is reported with a one-line warning, moved away and recomputed. A state
+recorded size and checksum (a checksum already computed by an earlier run is reused for a file whose size, time
+stamps and inode have not changed since: :class:`HashMemo`; ``edlpipe verify`` re-reads every file); anything else is reported with a one-line warning, moved away and recomputed. A state
 file that is not a table of stage records (damaged, or valid JSON of another shape) is warned about and replaced;
 it only feeds ``status``. Names that come from users (the pipeline name in ``state/`` and ``locks/``) are turned
 into safe file names (:func:`file_component`). Entries are written into ``tmp/``
@@ -30,6 +32,7 @@ import os
 import re
 import shutil
 import sys
+import time
 import uuid
 from pathlib import Path
 from types import ModuleType
@@ -54,6 +57,7 @@ __all__ = [
     "Entry",
     "canonical_json",
     "sha256_file",
+    "HashMemo",
     "code_hash",
     "write_parquet",
     "read_parquet",
@@ -146,6 +150,83 @@ def sha256_file(path: Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
+
+
+RACY_MARGIN_NS = 2_000_000_000
+"""A remembered digest is trusted only for a file last changed (mtime and ctime) more than this before it was
+hashed: the time-stamp granularity of common file systems (ns on ext4/xfs/btrfs, 1-2 s on FAT, exFAT and some
+network file systems)."""
+
+_MEMO_FORMAT = 1
+_MEMO_MAX_RECORDS = 20_000
+_now_ns = time.time_ns
+
+
+class HashMemo:
+    """SHA-256 digests of files remembered across runs in one JSON file, so that a run does not re-read files that
+    have not changed (the cache entries it checks, the data files it hashes into keys).
+
+    A digest is reused only when the file's ``(size, mtime_ns, ctime_ns, inode, device)`` are exactly those seen
+    when it was hashed AND both time stamps are older than that moment by more than :data:`RACY_MARGIN_NS` (git's
+    racy-timestamp rule: a file changed within the time-stamp granularity of its hashing could change again
+    without its time stamps changing; such a file is hashed again at every run until it is old enough). The
+    ctime cannot be set by a user (``touch -d``, ``cp -p``, archives and ``os.utime`` set mtime only) and moves to
+    "now" at every write, rename or chmod, so an edit that keeps the size and restores the mtime is still seen. A
+    file that changed while it was being hashed is not remembered. A missing, damaged or foreign memo file counts
+    as empty, and writing it is best effort (a read-only cache folder just hashes every time). What it cannot see
+    is a change below the file system (bit rot): ``edlpipe verify`` never uses the memo, it re-reads every file."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._records: dict[str, list] | None = None
+        self._changed: dict[str, list] = {}
+
+    @staticmethod
+    def _read(path: Path) -> dict[str, list]:
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return {}
+        files = doc.get("files") if isinstance(doc, dict) and doc.get("format") == _MEMO_FORMAT else None
+        if not isinstance(files, dict):
+            return {}
+        return {k: v for k, v in files.items() if isinstance(v, list) and len(v) == 7
+                and all(isinstance(x, int) and not isinstance(x, bool) for x in v[:6]) and isinstance(v[6], str)}
+
+    def sha256(self, path: Path, name: str | None = None) -> str:
+        """SHA-256 (hex) of the file ``path``; ``name`` is its record in the memo (default: the SHA-256 of its
+        absolute path: no absolute path is stored in a cache folder, which stays valid when copied elsewhere)."""
+        if self._records is None:
+            self._records = self._read(self.path)
+        name = name or "path:" + hashlib.sha256(os.fsencode(os.path.abspath(path))).hexdigest()
+        st = os.stat(path)
+        sig = [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, st.st_dev]
+        rec = self._records.get(name)
+        if rec is not None and rec[:5] == sig and max(sig[1], sig[2]) < rec[5] - RACY_MARGIN_NS:
+            return rec[6]
+        hashed_at = _now_ns()
+        digest = sha256_file(path)
+        st = os.stat(path)
+        if [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, st.st_dev] == sig:  # unchanged meanwhile
+            self._records[name] = self._changed[name] = [*sig, hashed_at, digest]
+        return digest
+
+    def save(self) -> None:
+        """Merge what this process hashed into the memo file (atomic replace; silent if it cannot be written)."""
+        if not self._changed:
+            return
+        records = {**self._read(self.path), **self._changed}
+        if len(records) > _MEMO_MAX_RECORDS:  # entries removed long ago: keep the most recently hashed
+            records = dict(sorted(records.items(), key=lambda kv: kv[1][5])[-_MEMO_MAX_RECORDS:])
+        self._changed = {}
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:6]}.tmp")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            tmp.write_text(json.dumps({"format": _MEMO_FORMAT, "files": records}, separators=(",", ":")))
+            os.replace(tmp, self.path)
+        except OSError:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
 
 
 def _package_root(name: str) -> str:
@@ -399,6 +480,9 @@ class Cache:
         """One-line warnings about damaged entries found by :meth:`lookup` (the caller prints and clears them)."""
         self.state_warnings: list[str] = []
         """One-line warnings about a damaged state file found by :meth:`read_state` (printed once by the CLI)."""
+        self.memo = HashMemo(self.root / "memo" / "file-hashes.json")
+        """Digests of the entry files (and of the data files a :class:`~edlpipe.runner.Session` hashes) checked
+        by earlier runs; :meth:`save_memo` writes what this process added."""
 
     # -- paths -------------------------------------------------------------------------------------------
     def entry_dir(self, key: str) -> Path:
@@ -438,8 +522,14 @@ class Cache:
             self._discard(path)
         return None
 
-    def _verify(self, path: Path, key: str) -> tuple[dict | None, str | None]:
-        """``(manifest, None)`` for a complete entry, else ``(None, problem)``."""
+    def save_memo(self) -> None:
+        """Write the digests this process computed to the memo file (:class:`HashMemo`), if any."""
+        self.memo.save()
+
+    def _verify(self, path: Path, key: str, *, memo: bool = True) -> tuple[dict | None, str | None]:
+        """``(manifest, None)`` for a complete entry, else ``(None, problem)``. ``memo``: reuse the digest an
+        earlier run computed for a file that has not changed since (:class:`HashMemo`); False re-reads every
+        file."""
         mpath = path / "manifest.json"
         try:
             manifest = json.loads(mpath.read_text())
@@ -460,7 +550,9 @@ class Cache:
             try:
                 if fpath.stat().st_size != info["size"]:
                     return None, f"{rel} has the wrong size"
-                if sha256_file(fpath) != info["sha256"]:
+                digest = (self.memo.sha256(fpath, f"entries/{key[:2]}/{key}/{rel}") if memo
+                          else sha256_file(fpath))
+                if digest != info["sha256"]:
                     return None, f"{rel} checksum mismatch"
             except FileNotFoundError:
                 return None, f"{rel} missing"
@@ -629,7 +721,7 @@ class Cache:
                         (shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True))
                     continue
                 with self.lock(key):
-                    problem = self._verify(path, key)[1] if path.exists() else None
+                    problem = self._verify(path, key, memo=False)[1] if path.exists() else None
                     if problem is not None:
                         bad.append((key, self.manifest_of(path), problem))
                         if remove:

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 from . import __version__
 from .cache import (CACHE_FORMAT, Cache, CacheWriteError, Entry, OutputNotStorable, canonical_json, code_hash,
-                    read_suffix, sha256_file)
+                    read_suffix)
 from .errors import DataError, EdlpipeError, StageFailed, StaleError, ValidationError, shorten
 from .models import ModelRegistry, ModelSpec, read_data_file
 from .pipeline import ModelRef, Pipeline, StageNode, _label, _suggest, read_pipeline_file, resolve_pipeline
@@ -213,7 +213,7 @@ class Session:
     def _file_hash(self, path: Path) -> str:
         if path not in self._file_hashes:
             try:
-                self._file_hashes[path] = sha256_file(path)
+                self._file_hashes[path] = self.cache.memo.sha256(path)
             except OSError as exc:  # vanished or unreadable since validation
                 raise ValidationError([f"{_label(self.pipeline.path)}: cannot read {_label(path)}: "
                                        f"{exc.strerror or type(exc).__name__}"]) from None
@@ -335,7 +335,8 @@ class Session:
         self._stage_t0 = time.perf_counter()
         try:
             self._run_plan(plan, keys, forced, reporter, entries, memory, results, state)
-        except BaseException as failure:  # the finished stages are recorded for `status`, not masking the failure
+        except BaseException as failure:
+            self.cache.save_memo()  # the finished stages are recorded for `status`, not masking the failure
             if isinstance(failure, EdlpipeError) and len(results) < len(plan):
                 # what the run did before it stopped, for the run summary: the finished stages, the one that
                 # failed, the ones not reached
@@ -354,6 +355,7 @@ class Session:
                                          f"{shorten(str(exc), 200)}")
             self._state_warnings(reporter)
             raise
+        self.cache.save_memo()  # the digests of the files checked and hashed: the next run need not re-read them
         if state:
             try:
                 self.cache.update_states(self.pipeline.name, state)
