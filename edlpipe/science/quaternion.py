@@ -140,15 +140,34 @@ def to_dcm(q) -> np.ndarray:
 def from_dcm(C) -> np.ndarray:
     """Unit quaternion (w >= 0) of a rotation matrix C (..., 3, 3) with ``to_dcm(from_dcm(C)) = C``.
 
-    scipy's ``Rotation.from_matrix`` (Markley's method, well conditioned for every rotation; Markley & Crassidis
-    2014, section 2.9.3). A matrix that is orthonormal only to round-off (a published DCM) gives the quaternion
-    of a nearby rotation (recent scipy orthogonalises it first: for Karlgaard & Tynis' IMU-to-cruise DCM the
-    result is 1.1e-7 from Shepperd's method on the raw matrix).
+    The algorithm of scipy's ``Rotation.from_matrix``, in numpy (scipy costs ~0.25 s to import, and Phoenix's
+    entry state calls this while a pipeline is validated, also in an all-cached run): a matrix that is not
+    orthonormal to 1e-12 (a published DCM, orthonormal only to its printed digits) is replaced by the nearest
+    rotation, U V^T of its singular value decomposition; then the quaternion is formed from the largest of the
+    diagonal elements and the trace (Shepperd 1978; Markley 2008, "Unit quaternion from rotation matrix", JGCD 31(2),
+    well conditioned for every rotation) and normalised. Equal to scipy's within 1e-15
+    (tests/science/test_quaternion.py). For Karlgaard & Tynis' IMU-to-cruise DCM the result is 1.1e-7 from
+    Shepperd's method on the raw matrix.
     """
-    from scipy.spatial.transform import Rotation
-
     C = np.asarray(C, dtype=float)
-    q = _quat(Rotation.from_matrix(C.reshape(-1, 3, 3)), C.shape[:-2])
+    M = np.array(C.reshape(-1, 3, 3))
+    if M.size and np.any(np.linalg.det(M) <= 0):
+        raise ValueError("from_dcm: non-positive determinant (a left-handed or singular matrix is not a rotation)")
+    ortho = np.all(np.isclose(M @ np.swapaxes(M, -1, -2), np.eye(3), rtol=1e-5, atol=1e-12), axis=(-2, -1))
+    if not np.all(ortho):
+        U, _, Vt = np.linalg.svd(M[~ortho], full_matrices=False)
+        M[~ortho] = U @ Vt
+    tr = M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2]
+    choice = np.argmax(np.stack([M[:, 0, 0], M[:, 1, 1], M[:, 2, 2], tr], axis=-1), axis=-1)
+    cases = np.stack([  # (w, x, y, z) times 4 * (the chosen component), one row per branch
+        [M[:, 2, 1] - M[:, 1, 2], 1 - tr + 2 * M[:, 0, 0], M[:, 1, 0] + M[:, 0, 1], M[:, 2, 0] + M[:, 0, 2]],
+        [M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] + M[:, 0, 1], 1 - tr + 2 * M[:, 1, 1], M[:, 2, 1] + M[:, 1, 2]],
+        [M[:, 1, 0] - M[:, 0, 1], M[:, 2, 0] + M[:, 0, 2], M[:, 2, 1] + M[:, 1, 2], 1 - tr + 2 * M[:, 2, 2]],
+        [1 + tr, M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]],
+    ])  # (branch, component, n)
+    q = cases[choice, :, np.arange(M.shape[0])]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = q.reshape(C.shape[:-2] + (4,))
     return np.where(q[..., :1] < 0, -q, q)
 
 

@@ -45,3 +45,11 @@ def test_all_cached_run_imports_no_heavy_module(tmp_path):
             "--until", "trajectory"]
     assert set(_imported_by(argv)) >= {"scipy", "pandas", "pyarrow"}  # the first run computes
     assert _imported_by(argv) == []  # the rerun only checks its cache entries
+
+
+def test_validating_the_shipped_pipelines_imports_no_heavy_module():
+    """`edlpipe validate` (which every run does first, also an all-cached one) builds the models that validation
+    hooks check -- Phoenix's entry state computes its attitude quaternion from the published DCMs -- without scipy,
+    pandas, pyarrow, numba or matplotlib."""
+    for name in ("pathfinder.toml", "phoenix.toml"):
+        assert _imported_by(["validate", str(REPO / "pipelines" / name)]) == [], name

@@ -102,6 +102,25 @@ def test_from_dcm_inverts_to_dcm_for_every_branch():
     np.testing.assert_allclose(Q.from_dcm(Q.to_dcm(q)), q, atol=1e-12)
 
 
+def test_from_dcm_equals_scipy_rotation_from_matrix():
+    """from_dcm is scipy's Rotation.from_matrix in numpy (no scipy import when a pipeline is validated): the same
+    quaternion within 1e-15 for rotations, matrices orthonormal only to 1e-7 (orthogonalised by SVD first, as scipy
+    does), rotations by ~180 deg about each axis (the diagonal branches), the identity, stacked shapes; and the same
+    refusal of a non-positive determinant."""
+    rng = np.random.default_rng(5)
+    R = Rotation.random(3000, random_state=6).as_matrix()
+    near_pi = Rotation.from_rotvec(np.pi * (1 - 1e-12) * np.eye(3)).as_matrix()
+    rough = R[:800] + rng.normal(scale=1e-7, size=(800, 3, 3))
+    M = np.concatenate([R, near_pi, rough, np.eye(3)[None]])
+    ref = Rotation.from_matrix(M).as_quat()[:, [3, 0, 1, 2]]
+    ref = np.where(ref[:, :1] < 0, -ref, ref)
+    np.testing.assert_allclose(Q.from_dcm(M), ref, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(Q.from_dcm(M[:12].reshape(2, 2, 3, 3, 3)), ref[:12].reshape(2, 2, 3, 4), atol=1e-15)
+    assert Q.from_dcm(np.eye(3)).shape == (4,)
+    with pytest.raises(ValueError, match="non-positive determinant"):
+        Q.from_dcm(np.diag([1.0, 1.0, -1.0]))
+
+
 def test_compiled_dcm_kernel_equals_to_dcm():
     """The one compiled quaternion -> DCM kernel (used by the simulator and the strapdown process) equals to_dcm."""
     rng = np.random.default_rng(3)
