@@ -26,7 +26,8 @@ def cd_histogram_figure(Figure, fc: FigureContext, samples, published=()):
         x = samples[col].to_numpy(float)
         x = x[np.isfinite(x)]
         m, s = x.mean(), x.std(ddof=1)
-        ax.hist(x, bins=40, density=True, color=COLORS["estimate"], alpha=0.6, label=f"this run, N = {x.size}")
+        ax.hist(x, bins=40, density=True, color=COLORS["estimate"], alpha=0.6, histtype="stepfilled",
+                label=f"this run, N = {x.size}")  # one outline, not 40 patches: the same bars, drawn cheaper
         ax.axvline(m, color=COLORS["estimate"], lw=1.5, label=f"mean {m:.4f}")
         ax.axvspan(m - 3 * s, m + 3 * s, color=COLORS["estimate"], alpha=0.10, label=f"+-3 sigma ({3 * s:.4f})")
         text = f"run: {m:.4f} +- {3 * s:.4f} (3 sigma)"
