@@ -180,18 +180,47 @@ class HashMemo:
         self.path = Path(path)
         self._records: dict[str, list] | None = None
         self._changed: dict[str, list] = {}
+        self._derived: dict[str, dict] | None = None
+        self._derived_changed: dict[str, dict] = {}
 
     @staticmethod
-    def _read(path: Path) -> dict[str, list]:
+    def _doc(path: Path) -> dict:
         try:
             doc = json.loads(path.read_text())
         except (OSError, ValueError):
             return {}
-        files = doc.get("files") if isinstance(doc, dict) and doc.get("format") == _MEMO_FORMAT else None
+        return doc if isinstance(doc, dict) and doc.get("format") == _MEMO_FORMAT else {}
+
+    @classmethod
+    def _read(cls, path: Path) -> dict[str, list]:
+        files = cls._doc(path).get("files")
         if not isinstance(files, dict):
             return {}
         return {k: v for k, v in files.items() if isinstance(v, list) and len(v) == 7
                 and all(isinstance(x, int) and not isinstance(x, bool) for x in v[:6]) and isinstance(v[6], str)}
+
+    @classmethod
+    def _read_derived(cls, path: Path) -> dict[str, dict]:
+        derived = cls._doc(path).get("derived")
+        if not isinstance(derived, dict):
+            return {}
+        return {kind: table for kind, table in derived.items() if isinstance(table, dict)}
+
+    def derived(self, kind: str, digest: str):
+        """A value computed from the content with SHA-256 ``digest`` (hex) by a pure function named ``kind``
+        (e.g. the import statements of a source), remembered by :meth:`remember`; None if not known. Keyed by
+        content, so no time-stamp rule is needed."""
+        if self._derived is None:
+            self._derived = self._read_derived(self.path)
+        return self._derived.get(kind, {}).get(digest)
+
+    def remember(self, kind: str, digest: str, value):
+        """Remember ``value`` (JSON) as the result of ``kind`` for the content ``digest``; returns ``value``."""
+        if self._derived is None:
+            self._derived = self._read_derived(self.path)
+        self._derived.setdefault(kind, {})[digest] = value
+        self._derived_changed.setdefault(kind, {})[digest] = value
+        return value
 
     def sha256(self, path: Path, name: str | None = None) -> str:
         """SHA-256 (hex) of the file ``path``; ``name`` is its record in the memo (default: the SHA-256 of its
@@ -213,16 +242,21 @@ class HashMemo:
 
     def save(self) -> None:
         """Merge what this process hashed into the memo file (atomic replace; silent if it cannot be written)."""
-        if not self._changed:
+        if not self._changed and not self._derived_changed:
             return
         records = {**self._read(self.path), **self._changed}
         if len(records) > _MEMO_MAX_RECORDS:  # entries removed long ago: keep the most recently hashed
             records = dict(sorted(records.items(), key=lambda kv: kv[1][5])[-_MEMO_MAX_RECORDS:])
-        self._changed = {}
+        derived = self._read_derived(self.path)
+        for kind, table in self._derived_changed.items():
+            merged = {**derived.get(kind, {}), **table}
+            derived[kind] = dict(list(merged.items())[-_MEMO_MAX_RECORDS:])  # the newest, if it ever grows large
+        self._changed, self._derived_changed = {}, {}
         tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:6]}.tmp")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            tmp.write_text(json.dumps({"format": _MEMO_FORMAT, "files": records}, separators=(",", ":")))
+            tmp.write_text(json.dumps({"format": _MEMO_FORMAT, "files": records, "derived": derived},
+                                      separators=(",", ":")))
             os.replace(tmp, self.path)
         except OSError:
             with contextlib.suppress(OSError):
@@ -237,26 +271,39 @@ _IMPORT_RE = re.compile(
     rb"^[ \t]*(?:from[ \t]+(\.*[\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]+)|import[ \t]+([\w., \t]+))", re.M)
 
 
-@functools.lru_cache(maxsize=4096)
-def _source_deps(source: bytes, package: str, roots: frozenset[str]) -> frozenset[str]:
-    """Package-local module names that the import statements of ``source`` (a module of ``package``) name, found
-    without importing anything: ``from a.b import c`` gives ``a.b`` and, when a file of that name exists,
-    ``a.b.c``; relative imports are resolved against ``package``."""
-    deps = set()
+def _import_statements(source: bytes) -> list:
+    """The import statements of a module's source (module level and inside functions), as parsed from the text
+    alone (a pure function of the bytes, so :class:`HashMemo` may remember it by the source's digest):
+    ``["import", [names]]`` for ``import a.b, c as d``, ``["from", base, [names]]`` for ``from base import x, y``
+    (``base`` as written, with its leading dots)."""
+    out = []
     for m in _IMPORT_RE.finditer(source):
         if m.group(3) is not None:  # import a.b, c as d
-            names = [part.split()[0] for part in m.group(3).decode().split(",") if part.strip()]
-            candidates = names
+            out.append(["import", [part.split()[0] for part in m.group(3).decode().split(",") if part.strip()]])
         else:
-            base = m.group(1).decode()
+            items = m.group(2).decode().strip().strip("()")
+            out.append(["from", m.group(1).decode(),
+                        [item.split()[0] for item in items.replace("\n", " ").split(",") if item.strip()]])
+    return out
+
+
+def _source_deps(statements: list, package: str, roots: frozenset[str]) -> frozenset[str]:
+    """Package-local module names that the import ``statements`` (:func:`_import_statements`) of a module of
+    ``package`` name, found without importing anything: ``from a.b import c`` gives ``a.b`` and, when a file of
+    that name exists now, ``a.b.c``; relative imports are resolved against ``package``."""
+    deps = set()
+    for statement in statements:
+        if statement[0] == "import":
+            candidates = statement[1]
+        else:
+            base = statement[1]
             if base.startswith("."):
                 level = len(base) - len(base.lstrip("."))
                 parent = package.split(".") if package else []
                 parent = parent[: len(parent) - (level - 1)] if level > 1 else parent
                 rest = base.lstrip(".")
                 base = ".".join(parent + ([rest] if rest else []))
-            items = m.group(2).decode().strip().strip("()")
-            subs = [f"{base}.{item.split()[0]}" for item in items.replace("\n", " ").split(",") if item.strip()]
+            subs = [f"{base}.{item}" for item in statement[2]]
             candidates = [base] + ([s for s in subs if _module_file(s) is not None] if _is_package(base) else [])
         for name in candidates:
             if name and _package_root(name) in roots and name not in _FRAMEWORK_MODULES:
@@ -299,11 +346,14 @@ def _module_source(mod: ModuleType) -> bytes:
         return mod.__name__.encode()
 
 
-def code_hash(objs: Iterable[Any], extra_modules: Iterable[str] = (), memo: dict | None = None) -> str:
+def code_hash(objs: Iterable[Any], extra_modules: Iterable[str] = (), memo: dict | None = None,
+              files: HashMemo | None = None) -> str:
     """Hash of the source of the modules defining ``objs`` and of the package-local modules they import,
     transitively, including imports inside functions (the edlpipe framework modules excluded). An edit anywhere in
     that code changes the hash. ``memo`` (a dict the caller keeps for one set of keys, e.g. one run) holds each
-    module's source and dependencies, read once for all the stages and models that share them."""
+    module's source digest and dependencies, read once for all the stages and models that share them. ``files``
+    (a cache's :class:`HashMemo`) remembers across runs the digest of each unchanged source file and the import
+    statements parsed from each digest: a rerun then reads no source (the hash is the same with or without it)."""
     memo = {} if memo is None else memo
     start = set(extra_modules)
     roots = {"edlpipe"}
@@ -327,10 +377,10 @@ def code_hash(objs: Iterable[Any], extra_modules: Iterable[str] = (), memo: dict
             if mod is None and file is None:  # not a module (an attribute imported with ``from package import x``)
                 memo[memo_key] = None
             else:
-                source = _module_source(mod) if mod is not None else file.read_bytes()
                 is_pkg = hasattr(mod, "__path__") if mod is not None else file.name == "__init__.py"
                 package = name if is_pkg else name.rpartition(".")[0]
-                memo[memo_key] = (hashlib.sha256(source).digest(), _source_deps(source, package, frozenset(roots)))
+                digest, statements = _module_digest(mod, file, files)
+                memo[memo_key] = (digest, _source_deps(statements, package, frozenset(roots)))
         if memo[memo_key] is None:
             continue
         digest, deps = memo[memo_key]
@@ -340,6 +390,30 @@ def code_hash(objs: Iterable[Any], extra_modules: Iterable[str] = (), memo: dict
     for name in sorted(seen):
         h.update(name.encode() + b"\0" + seen[name])
     return h.hexdigest()
+
+
+def _module_digest(mod: ModuleType | None, file: Path | None, files: HashMemo | None) -> tuple[bytes, list]:
+    """SHA-256 (bytes) of a module's source as on disk, and its import statements; through ``files`` when given
+    and the module has a source file."""
+    if file is None and mod is not None:
+        path = getattr(mod, "__file__", None)
+        file = Path(path) if path and path.endswith(".py") else None
+    if files is not None and file is not None:
+        try:
+            digest = files.sha256(file)
+        except OSError:
+            pass
+        else:
+            statements = files.derived("imports", digest)
+            if statements is None:
+                source = file.read_bytes()
+                if hashlib.sha256(source).hexdigest() == digest:  # not rewritten since it was hashed
+                    statements = files.remember("imports", digest, _import_statements(source))
+                else:
+                    return hashlib.sha256(source).digest(), _import_statements(source)
+            return bytes.fromhex(digest), statements
+    source = _module_source(mod) if mod is not None else file.read_bytes()
+    return hashlib.sha256(source).digest(), _import_statements(source)
 
 
 def write_parquet(df: pd.DataFrame, path: Path, provenance: Mapping[str, Any]) -> None:

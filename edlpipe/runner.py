@@ -225,7 +225,7 @@ class Session:
         return {
             "ref": {"kind": ref.kind, "name": ref.name, "options": options},
             "version": spec.version,
-            "code": code_hash([spec.factory], memo=self._code_memo),
+            "code": code_hash([spec.factory], memo=self._code_memo, files=self.cache.memo),
             "data": [hashlib.sha256(read_data_file(f)).hexdigest() for f in spec.data_files],
         }
 
@@ -259,7 +259,8 @@ class Session:
                 "format": CACHE_FORMAT,
                 "stage": node.stage.name,
                 "version": node.stage.version,
-                "code": code_hash([node.stage.func], node.stage.code_modules, memo=self._code_memo),
+                "code": code_hash([node.stage.func], node.stage.code_modules, memo=self._code_memo,
+                                  files=self.cache.memo),
                 "params": params,
                 "files": files,
                 "models": models,

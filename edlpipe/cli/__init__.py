@@ -127,14 +127,35 @@ class _LazyCommands(MutableMapping):
 cli.commands = _LazyCommands(COMMANDS)
 
 
+_gc_deferred = False
+
+
 def main() -> None:  # console-script entry point
-    """``edlpipe ...``. The objects alive at exit are handed to the garbage collector's permanent generation
-    (:func:`gc.freeze`) first: the collections of interpreter shutdown then skip the ~100,000 objects of the
-    imported modules (~20 ms of an all-cached run) and still free everything by reference counting."""
+    """``edlpipe ...``.
+
+    Garbage collection around start-up and shutdown, which allocate ~100,000 long-lived objects (modules, classes,
+    declarations) and next to no garbage: the cyclic collector is off until the command has opened its session
+    (:func:`resume_gc`, called by ``open_session``: imports, plugin registration, validation and keys done), then
+    on again for what the stages compute, with the start-up's objects frozen out of its way (:func:`gc.freeze`).
+    At exit everything alive is frozen too, so the collections of interpreter shutdown skip it (memory is still
+    freed by reference counting). About 25-30 ms of an all-cached run; a library user's process is not touched."""
+    global _gc_deferred
+    _gc_deferred = gc.isenabled()
+    gc.disable()
     try:
         cli.main(prog_name="edlpipe")
     finally:
         gc.freeze()
+
+
+def resume_gc() -> None:
+    """End of the CLI's start-up: the cyclic garbage collector back on (if :func:`main` turned it off), with every
+    object allocated so far moved to its permanent generation. No-op otherwise (tests, library use)."""
+    global _gc_deferred
+    if _gc_deferred:
+        _gc_deferred = False
+        gc.freeze()
+        gc.enable()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -41,7 +41,10 @@ def open_session(pipeline: Path, cache_dir=None, overrides=()):
 
     from ..errors import MAX_LINE_CHARS, shorten
 
+    from . import resume_gc
+
     session = Session(pipeline, cache_dir, overrides=overrides)
     for line in session.pipeline.warnings:
         click.echo(f"warning: {shorten(line, MAX_LINE_CHARS)}", err=True)
+    resume_gc()  # start-up done: what the command computes from here on gets the garbage collector again
     return session

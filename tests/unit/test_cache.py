@@ -124,10 +124,11 @@ def test_the_report_stage_key_follows_the_figure_modules():
     """The report stage imports edlpipe.figures.* inside its function; an edit of a figure must rerun it."""
     from pathlib import Path
 
-    from edlpipe.cache import _source_deps
+    from edlpipe.cache import _import_statements, _source_deps
     from edlpipe.stages import report
 
-    deps = _source_deps(Path(report.__file__).read_bytes(), "edlpipe.stages", frozenset({"edlpipe"}))
+    statements = _import_statements(Path(report.__file__).read_bytes())
+    deps = _source_deps(statements, "edlpipe.stages", frozenset({"edlpipe"}))
     assert {"edlpipe.figures.trajectory", "edlpipe.figures.render", "edlpipe.figures.common"} <= deps
 
 

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from edlpipe import cache as cache_mod
-from edlpipe.cache import RACY_MARGIN_NS, Cache, HashMemo
+from edlpipe.cache import RACY_MARGIN_NS, Cache, HashMemo, code_hash
 
 KEY = "ab" + "0" * 62
 
@@ -175,3 +175,37 @@ def test_an_all_cached_rerun_reads_no_file_twice(demo, later, monkeypatch):
     assert {r.status for r in second.run()} == {"cached"} and reads == []
     monkeypatch.setattr(cache_mod.HashMemo, "_read", staticmethod(lambda path: {}))  # no memo at all
     assert Session(demo, demo.parent / ".cache").keys() == second.keys()
+
+
+def test_code_hash_through_the_memo_is_the_same_reads_nothing_again_and_follows_edits(tmp_path, later,
+                                                                                       monkeypatch):
+    """code_hash(files=memo): the same hash as without; a later run neither re-reads nor re-parses an unchanged
+    source; an edit of a lazily imported module (same size, same second, mtime put back) changes the hash."""
+    import importlib
+    import sys
+
+    pkg = tmp_path / "memoprobe_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "stage.py").write_text("def f():\n    from .impl import value\n    return value()\n")
+    (pkg / "impl.py").write_text("def value():\n    return 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    stage = importlib.import_module("memoprobe_pkg.stage")
+    plain = code_hash([stage.f])
+    memo = HashMemo(tmp_path / "memo.json")
+    assert code_hash([stage.f], files=memo) == plain
+    memo.save()
+    reads = _counting(monkeypatch)
+    real_parse = cache_mod._import_statements
+    monkeypatch.setattr(cache_mod, "_import_statements", lambda src: pytest.fail("source parsed again"))
+    assert code_hash([stage.f], files=HashMemo(tmp_path / "memo.json")) == plain and reads == []
+    monkeypatch.setattr(cache_mod, "_import_statements", real_parse)
+    impl = pkg / "impl.py"
+    st = os.stat(impl)
+    impl.write_text("def value():\n    return 2\n")
+    os.utime(impl, ns=(st.st_atime_ns, st.st_mtime_ns))
+    edited = code_hash([stage.f], files=HashMemo(tmp_path / "memo.json"))
+    assert edited != plain and edited == code_hash([stage.f])
+    for name in [n for n in sys.modules if n.startswith("memoprobe_pkg")]:
+        del sys.modules[name]
