@@ -32,6 +32,10 @@ Writing a kernel and its reference path
   numpy does, not raise, so kernel and reference agree on edge cases.
 * A kernel may call other kernels, from its own module or imported ones, by name or as a module attribute
   (``kalman_core.update_kernel(...)``): numba sees a :class:`Kernel` as the dispatcher it wraps.
+* Small helpers called in hot loops: ``@compiled.kernel(inline="always")`` inlines them into their callers in
+  numba's IR (:attr:`Kernel.targetoptions`). A call that is not inlined increments and decrements the reference
+  count of every array it is passed, tuples of arrays included, with atomic instructions: for the flight model's
+  right-hand side that was ~40 % of its time. Inlining changes no result (the same operations, no fast-math).
 * Choose once per operation (per filter run, per integration), not per step: :func:`enabled` reads the
   environment (~1 us). For the lowest call overhead in a hot Python loop use ``kernel.dispatcher`` (the numba
   dispatcher itself) after the choice is made.
@@ -152,6 +156,14 @@ class Kernel:
                 _invalidate_on_dependency_change(disp, self)
             self._dispatcher = disp
         return self._dispatcher
+
+    @property
+    def targetoptions(self) -> dict[str, Any]:
+        """The ``numba.njit`` options, under the name numba's inlining pass looks for: a kernel compiled with
+        ``inline="always"`` is then inlined into the kernels that call it in numba's IR, as a numba dispatcher would
+        be. (Without it the call stays a call, and every array it is passed -- alone or in a tuple -- costs an
+        atomic reference-count increment and decrement per call: most of the time of small hot kernels.)"""
+        return self.options
 
     def __call__(self, *args):
         disp = self._dispatcher

@@ -14,7 +14,8 @@ kernels (:mod:`edlpipe.science.compiled`), with the same equations in the same o
   ``solve_ivp(method="DOP853")``) on a stack of states integrated as one system, piece by piece between the
   breakpoints;
 * :func:`transition_kernel`: state and forward-difference STM (Christian section III.B step rule), the reference
-  and its n perturbations integrated together (:func:`edlpipe.science.stm.propagate_batched`).
+  and its perturbations integrated together (:func:`edlpipe.science.stm.propagate_batched`); the longitude's
+  column is the exact unit vector (no right-hand side depends on it), so it is not integrated.
 
 A model packs when every part is tabular: a :class:`~edlpipe.science.flight_model.TabulatedAtmosphere`, aero
 models with ``kernel_tables()`` (one table shared by the segments that have aero), gravity with ``zonal_terms()``,
@@ -287,11 +288,12 @@ def _coefficients(alpha, mach, rho, aero, rarefied):
         nd = max(rho, 1e-30) * N_AVOGADRO_PER_MOL / M_CO2_KG_MOL  # aero.mean_free_path_m, knudsen_number
         kn = 1.0 / (_SQRT2_PI * D_CO2_HARD_SPHERE_M ** 2 * nd) / ref_len
         x = min(max((np.log10(max(kn, 0.0)) - lg_c) / (lg_fm - lg_c), 0.0), 1.0)
-        s = np.sin(0.5 * np.pi * x)
-        wb = s * s
-        ca_b = ca + wb * (ca_fm - ca)
-        cn = cn * (ca_b / ca)
-        ca = ca_b
+        if x > 0.0:  # the weight is exactly 0 in the continuum (sin 0): C_A and C_N unchanged
+            s = np.sin(0.5 * np.pi * x)
+            wb = s * s
+            ca_b = ca + wb * (ca_fm - ca)
+            cn = cn * (ca_b / ca)
+            ca = ca_b
     return ca, cn
 
 
@@ -595,30 +597,49 @@ def dop853_pieces_kernel(t0, t1, Y, breakpoints, rtol, atol, tableau, env, aero,
     return total
 
 
+LONGITUDE = 1
+"""Index of the longitude theta in the state: no right-hand side row depends on it (Christian Eq. 1-6 over a
+spherical atmosphere read in altitude or time, zonal gravity, no winds), so its STM column is exactly e_theta."""
+
+
 @compiled.kernel
 def transition_kernel(t0, t1, X0, rel_step, max_step, min_step, breakpoints, rtol, atol, tableau, env, aero, vehicle,
                       X1, Phi):
     """State X1 at t1 and the forward-difference STM Phi (n, n) from X0 (n,) at t0 (Christian Eq. 12, step rule of
-    section III.B with stm.fd_step_sizes' per-component floor ``min_step``): the reference and its n
-    perturbations integrated as one system (stm.propagate_batched). Returns the accepted steps (negative:
-    integration failed, see :func:`dop853_kernel`)."""
+    section III.B with stm.fd_step_sizes' per-component floor ``min_step``): the reference and its perturbations
+    integrated as one system (stm.propagate_batched). Returns the accepted steps (negative: integration failed, see
+    :func:`dop853_kernel`).
+
+    The longitude's column is the unit vector (:data:`LONGITUDE`: the dynamics do not depend on theta), so it is
+    not integrated: its forward difference would be e_theta up to the round-off of theta + h - theta, and the
+    other n perturbations cost 1/(n + 1) less. The error norm of the step control is a root mean square over the
+    stack, which the column barely moved (its components are the reference's)."""
     n = X0.shape[0]
     hs = np.empty(n)
     for i in range(n):
         v = max(min(rel_step * abs(X0[i]), max_step), min_step[i])
         hs[i] = v if v > 0.0 else max_step
-    Y = np.empty((n, n + 1))
+    Y = np.empty((n, n))
     for i in range(n):
-        for j in range(n + 1):
+        for j in range(n):
             Y[i, j] = X0[i]
-    for j in range(n):
-        Y[j, j + 1] = X0[j] + hs[j]
+    c = 1
+    for j in range(n):  # column c perturbs state j, for every state but the longitude
+        if j != LONGITUDE:
+            Y[j, c] = X0[j] + hs[j]
+            c += 1
     steps = dop853_pieces_kernel(t0, t1, Y, breakpoints, rtol, atol, tableau, env, aero, vehicle)
     for i in range(n):
         X1[i] = Y[i, 0]
+    c = 1
     for j in range(n):
+        if j == LONGITUDE:
+            for i in range(n):
+                Phi[i, j] = 1.0 if i == j else 0.0
+            continue
         for i in range(n):
-            Phi[i, j] = (Y[i, j + 1] - Y[i, 0]) / hs[j]
+            Phi[i, j] = (Y[i, c] - Y[i, 0]) / hs[j]
+        c += 1
     return steps
 
 

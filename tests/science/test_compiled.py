@@ -120,3 +120,45 @@ def test_read_only_inputs_do_not_compile_a_second_version():
     for k in (kalman_core.update_into_kernel, kalman_core.predict_into_kernel):
         for sig in k.dispatcher.signatures:
             assert all(getattr(t, "mutable", True) for t in sig), sig
+
+
+@compiled.kernel(inline="always", cache=False)
+def _inlined_helper(arrays, i):
+    a, b = arrays
+    return a[i] * b[i]
+
+
+@compiled.kernel(inline="never", cache=False)
+def _called_helper(arrays, i):
+    a, b = arrays
+    return a[i] * b[i]
+
+
+@compiled.kernel(cache=False)
+def _sum_inlined(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += _inlined_helper((a, b), i)
+    return s
+
+
+@compiled.kernel(cache=False)
+def _sum_called(a, b):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += _called_helper((a, b), i)
+    return s
+
+
+def test_inline_always_kernels_are_inlined_into_their_callers():
+    """numba's inlining pass reads ``targetoptions``: an ``inline="always"`` kernel leaves no call in its caller
+    (a call would count references of the arrays it is passed at every iteration); the result is the same."""
+    import numpy as np
+
+    assert _inlined_helper.targetoptions["inline"] == "always"
+    a, b = np.arange(5.0), np.arange(5.0) + 1.0
+    assert _sum_inlined(a, b) == _sum_called(a, b) == float(np.dot(a, b))
+    ir_inlined = "".join(_sum_inlined.dispatcher.inspect_llvm().values())
+    ir_called = "".join(_sum_called.dispatcher.inspect_llvm().values())
+    assert "_called_helper" in ir_called and "NRT_incref" in ir_called
+    assert "_inlined_helper" not in ir_inlined

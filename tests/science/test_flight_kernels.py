@@ -6,8 +6,10 @@
 * an 80 s batched propagation over two breakpoints: to 1e-8 relative (the integrator's accuracy);
 * the 7-row state with the density bias and the time-registered density, the same checks;
 * finite-difference STM transitions (DOP853 with scipy's step control on the stacked system): states to 1e-12,
-  Phi to 2e-5 of each column's largest entry (forward differences with a 1e-4 m step on a 3.4e6 m radius carry
-  ~1e-5 relative noise on either path: an ulp of r over the step);
+  Phi to 2e-5 of each column's largest entry plus 16 ulps of each state over the column's step (forward
+  differences with a 1e-4 m step on a 3.4e6 m radius carry ~1e-5 relative noise on either path: an ulp of r over
+  the step; the compiled path also takes the longitude's column as the exact unit vector, which moves the step
+  control's rounding);
 * FlightModel.propagate with DOP853's dense output (the nominal trajectory): the paths differ by less than the
   integration error of either (rounding in the error estimate moves step sizes; see the test);
 * a filter run with smoother on a simulated Pathfinder-like entry: estimates within 0.05 sigma and sigmas within
@@ -60,6 +62,16 @@ def trajectory():
     return t, _model().propagate(_entry(), 0.0, t).X
 
 
+def _fd_close(Pa, Pb, X1, X0, min_step=0.0):
+    """Two forward-difference STMs agree to 2e-5 of each column's largest entry plus 16 ulps of each state over
+    the column's step (the round-off of (X_i(x + h_j) - X_i(x)) / h_j)."""
+    from edlpipe.science.stm import fd_step_sizes
+
+    noise = 16.0 * np.spacing(np.abs(X1))[:, None] / fd_step_sizes(X0, min_step=min_step)[None, :]
+    excess = np.abs(Pa - Pb) - (2e-5 * np.max(np.abs(Pb), axis=0) + noise)
+    assert np.all(excess <= 0.0), np.unravel_index(np.argmax(excess), excess.shape)
+
+
 def _compare_pointwise(fm, t, X):
     cfm = fm.compiled()
     assert cfm is not None
@@ -109,7 +121,7 @@ def test_shipped_pathfinder_filter_model_packs(trajectory, monkeypatch):
         X1a, Pa = jit(t[i], t[i] + 1.0, X7[i])
         X1b, Pb = ref(t[i], t[i] + 1.0, X7[i])
         np.testing.assert_allclose(X1a, X1b, rtol=1e-12, atol=1e-12)
-        assert np.all(np.abs(Pa - Pb) <= 2e-5 * np.max(np.abs(Pb), axis=0))
+        _fd_close(Pa, Pb, X1b, X7[i], [0.0] * 6 + [1e-4])
 
 
 @pytest.mark.parametrize("tau", [None, 50.0])
@@ -130,7 +142,7 @@ def test_density_bias_and_time_registration_equal_numpy(trajectory, monkeypatch,
         X1b, Pb = ref(t[i], t[i] + 1.0, X7[i])
         assert Pa.shape == (7, 7)
         np.testing.assert_allclose(X1a, X1b, rtol=1e-12, atol=1e-12)
-        assert np.all(np.abs(Pa - Pb) <= 2e-5 * np.max(np.abs(Pb), axis=0))
+        _fd_close(Pa, Pb, X1b, X7[i], [0.0] * 6 + [1e-4])
 
 
 def test_transitions_equal_numpy(trajectory, monkeypatch):
@@ -146,8 +158,8 @@ def test_transitions_equal_numpy(trajectory, monkeypatch):
         X1b, Pb = ref(a, b, np.array(xi))
         np.testing.assert_allclose(X1a, X1b, rtol=1e-12, atol=1e-12)
         # forward differences with a 1e-4 m step on r ~ 3.4e6 m carry ~1e-5 relative noise on either path
-        scale = np.max(np.abs(Pb), axis=0)
-        assert np.all(np.abs(Pa - Pb) <= 2e-5 * scale), np.max(np.abs(Pa - Pb) / scale)
+        _fd_close(Pa, Pb, X1b, np.array(xi))
+        np.testing.assert_array_equal(Pa[:, 1], np.eye(6)[1])  # the longitude's column: exact
 
 
 def test_compiled_batched_propagation_equals_numpy(trajectory):
@@ -243,4 +255,6 @@ def test_filter_and_smoother_equal_numpy_within_005_sigma(monkeypatch):
     np.testing.assert_allclose(np.sqrt(np.einsum("kii->ki", jit.P_smooth)), sig, rtol=5e-3)
     nis_j = np.array([r["nis"] for r in jit.innovations])
     nis_r = np.array([r["nis"] for r in ref.innovations])
-    np.testing.assert_allclose(nis_j, nis_r, rtol=1e-3, atol=1e-6)
+    # absolute 1e-4 on a chi-square of mean m: an NIS near zero (a tiny innovation) carries the estimate's
+    # rounding-level differences (seen 6e-6 at an NIS of 0.005) relative to itself
+    np.testing.assert_allclose(nis_j, nis_r, rtol=1e-3, atol=1e-4)
