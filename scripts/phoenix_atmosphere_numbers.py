@@ -8,11 +8,12 @@ and dynamic pressure at parachute deployment, Table 6 published / truth / recons
     python scripts/phoenix_atmosphere_numbers.py --seeds 1 2     # other seeds (initial state drawn from the prior)
     python scripts/phoenix_atmosphere_numbers.py --weather 1 2   # other true atmospheres (phoenix_truth seeds)
     python scripts/phoenix_atmosphere_numbers.py --summary --weather 1 2 3   # + the shipped flight, one line each
-    python scripts/phoenix_atmosphere_numbers.py --best-fit chi2 ...          # the ranking of the dispersed profiles
+    python scripts/phoenix_atmosphere_numbers.py --best-fit predictive ...    # the ranking of the dispersed profiles
 
 ``--summary`` prints one line per flight (the shipped one first: its truth is phoenix_truth with the default seed)
 instead of the full tables: surface-temperature error and 1-sigma, the density's max / rms error in 86.6-14.4 km,
-the lowest 3-sigma coverage of rho, p and T over every band, and the T max error in 60-14.4 km.
+the lowest 3-sigma coverage of rho, p and T over every band, the T max error in 60-14.4 km, and whether the
+parachute-deployment Mach and q are inside their 3-sigma.
 """
 
 from __future__ import annotations
@@ -34,6 +35,14 @@ SIMULATE = REPO / "pipelines" / "phoenix_simulate.toml"
 SHIPPED = REPO / "data" / "phoenix" / "simulated"
 TRUE_WINDS = ['stages.atmosphere_first_pass.winds={ name = "phoenix_truth" }',
               'stages.atmosphere.winds={ name = "phoenix_truth" }']
+
+
+def true_winds(weather=None):
+    """Overrides: the simulator's winds (of the true atmosphere with seed ``weather``; None: the shipped one's)."""
+    if weather is None:
+        return list(TRUE_WINDS)
+    return [f'stages.{s}.winds={{ name = "phoenix_truth", seed = {int(weather)} }}'
+            for s in ("atmosphere_first_pass", "atmosphere")]
 
 
 def report(label, session, truth, truth_events=None):
@@ -71,11 +80,15 @@ def summary_line(label, session, truth):
     cover = min(float(b[c].min()) for c in ("rho_inside_3sigma", "p_inside_3sigma", "T_inside_3sigma"))
     band = b.loc["86.6-14.4 km"]
     dT = ev["surface_T_k"] - ev["surface_T_true_k"]
+    c = ev["chute"]
+    chute_ok = (abs(c["mach"] - c["mach_true"]) <= 3 * c["mach_sigma"]
+                and abs(c["q_pa"] - c["q_true_pa"]) <= 3 * c["q_sigma_pa"])
     return {"flight": label, "surface T err K": dT, "surface T 1s K": ev["surface_T_sigma_k"],
             "T truth K": ev["surface_T_true_k"], "rho max % (band)": 100 * band["rho_max_rel_err"],
             "rho rms % (band)": 100 * band["rho_rms_rel_err"],
             "T max K 60-14.4": float(b.loc["60-14.4 km", "T_max_abs_err_k"]),
-            "min 3s coverage %": 100 * cover, "best member": ev["meta"]["best_fit_member"]}
+            "min 3s coverage %": 100 * cover, "chute Mach, q in 3s": "yes" if chute_ok else "NO",
+            "best member": ev["meta"]["best_fit_member"]}
 
 
 def print_summary(rows):
@@ -85,7 +98,8 @@ def print_summary(rows):
     print(f"surface T: |error| <= 5 K in {int((e <= 5).sum())} of {len(df)} flights; max {e.max():.2f} K, rms "
           f"{(df['surface T err K'] ** 2).mean() ** 0.5:.2f} K, mean {df['surface T err K'].mean():+.2f} K; density "
           f"max error in the band <= 2 % in {int((df['rho max % (band)'] <= 2).sum())} of {len(df)}; lowest 3-sigma "
-          f"coverage {df['min 3s coverage %'].min():.2f} %")
+          f"coverage {df['min 3s coverage %'].min():.2f} %; parachute Mach and q inside 3-sigma in "
+          f"{int((df['chute Mach, q in 3s'] == 'yes').sum())} of {len(df)}")
 
 
 def main(argv=None):
@@ -95,15 +109,17 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, nargs="*", default=[])
     ap.add_argument("--weather", type=int, nargs="*", default=[],
                     help="phoenix_truth seeds: other weather (temperature, pressure, winds) of the true atmosphere")
-    ap.add_argument("--best-fit", choices=("rms", "chi2", "predictive"), default=None,
+    ap.add_argument("--best-fit", choices=("rms", "predictive"), default=None,
                     help="stages' best_fit (the ranking of the dispersed profiles; default: the pipeline's)")
     ap.add_argument("--summary", action="store_true", help="one line per flight (shipped + --weather)")
     ap.add_argument("--work", type=Path, default=None)
     a = ap.parse_args(argv)
     work = a.work or Path(tempfile.mkdtemp(prefix="phoenix-atmosphere-"))
-    extra = TRUE_WINDS if a.true_winds else []
-    if a.best_fit:
-        extra = extra + [f"stages.{s}.best_fit={a.best_fit}" for s in ("atmosphere_first_pass", "atmosphere")]
+    fit = [f"stages.{s}.best_fit={a.best_fit}" for s in ("atmosphere_first_pass", "atmosphere")] if a.best_fit else []
+    extra = (true_winds() if a.true_winds else []) + fit
+
+    def weather_extra(w):  # the true winds of THAT weather
+        return (true_winds(w) if a.true_winds else []) + fit
     if a.summary:
         shipped = Session(PHOENIX, work / "shipped", overrides=[parse_override(s) for s in extra])
         shipped.run(until="events")
@@ -114,7 +130,7 @@ def main(argv=None):
             flight = study.simulate_flight(SIMULATE, work / f"weather{w}", work / f"weather{w}_sim", 20080525,
                                            initial_state="target_landing", extra=sim)
             sets = [f"stages.imu.source={flight.imu_file}", f"stages.radar.source={flight.radar_file}",
-                    *study.fix_overrides(flight, fix_error=False), *extra]
+                    *study.fix_overrides(flight, fix_error=False), *weather_extra(w)]
             session = Session(PHOENIX, work / f"weather{w}_rec", overrides=[parse_override(s) for s in sets])
             session.run(until="events")
             rows.append(summary_line(f"weather {w}", session, flight.truth))
@@ -136,7 +152,7 @@ def main(argv=None):
         sim = [f'stages.simulate.atmosphere={{ name = "phoenix_truth", seed = {w} }}']
         flight = study.simulate_flight(SIMULATE, work / f"weather{w}", work / f"weather{w}_sim", 20080525,
                                        initial_state="target_landing", extra=sim)
-        session = study.reconstruct(PHOENIX, flight, work / f"weather{w}_rec", fix_error=False, extra=extra)
+        session = study.reconstruct(PHOENIX, flight, work / f"weather{w}_rec", fix_error=False, extra=weather_extra(w))
         report(f"weather (phoenix_truth seed) {w}", session, flight.truth)
     for seed in a.seeds:
         flight = study.simulate_flight(SIMULATE, work / f"seed{seed}", work / f"seed{seed}_sim", seed)

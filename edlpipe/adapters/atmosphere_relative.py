@@ -22,12 +22,10 @@ trajectory (entry to landing):
 5. Blending (:mod:`edlpipe.science.atmosphere_blend`): the best-fitting dispersed profile of the pre-flight model,
    anchored at the band's edges, outside the band; pressure top-down from p = 0 at ``top_alt_m``; T = M p / (R rho);
    Mach = V_air / a(T); q = 0.5 rho V_air^2 outside the band. ``best_fit`` ranks the profiles: ``rms`` (the RMS
-   ln-density residual on a 250 m grid; the default), ``chi2`` (the residual's chi-square against the
-   reconstruction's own error covariance, estimated from its Monte Carlo rows on 2 km bins: the correlated C_A
-   bias, accelerometer bias and wind error weigh as they are correlated), or ``predictive`` (of the 100 best
-   ``rms`` fits, the one whose profile outside the band -- temperature below it, ln-density shape above it -- is
-   nearest the ensemble's Gaussian conditional prediction given the band,
-   :func:`~edlpipe.science.atmosphere_blend.conditional_prediction`). Whatever the ranking, the Monte Carlo rows
+   ln-density residual on a 250 m grid; the default) or ``predictive`` (of the 100 best ``rms`` fits, the one
+   whose profile outside the band -- temperature below it, ln-density shape above it -- is nearest the ensemble's
+   Gaussian conditional prediction given the band (the reconstruction's error covariance from its Monte Carlo
+   rows on 2 km bins), :func:`~edlpipe.science.atmosphere_blend.conditional_prediction`). Whatever the ranking, the Monte Carlo rows
    draw their member from the ``best_fit_pool`` best ``rms`` fits.
 
 Uncertainty: a seeded Monte Carlo (``uncertainty_samples`` rows) of the error sources through the whole nonlinear
@@ -328,17 +326,12 @@ def _select(h, band, rows, pre, params):
         pool = order[:P]
         info["best_fit_rms_ln_rho"] = float(rms[pool[0]])
         return int(pool[0]), pool, info
-    # the reconstruction's error covariance from its own Monte Carlo rows, on 2 km bins of the band
+    # predictive: the reconstruction's error covariance from its own Monte Carlo rows, on 2 km bins of the band
     g, Yg = _binned(hb, Y, FEATURE_STEP_M)
     E = Yg[1:] - Yg[0]
     C = E.T @ E / E.shape[0]
     C = C + np.eye(g.size) * (1e-9 * np.trace(C) / g.size + 1e-12)
     F = pre.members_ln_density(g)
-    if method == "chi2":
-        chi2 = ab.band_chi2(F, Yg[0], C)
-        best = int(np.argmin(chi2))
-        info.update({"best_fit_chi2_dof": float(chi2[best] / g.size), "best_fit_rms_ln_rho": float(rms[best])})
-        return best, order[:P], info
     below = np.arange(h.min(), hb[0], BELOW_STEP_M)
     above = np.arange(hb[-1] + ABOVE_STEP_M, h.max() + ABOVE_STEP_M, ABOVE_STEP_M)
     X = np.concatenate([pre.members_temperature(below),

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rank_members", "band_grid", "band_chi2", "conditional_prediction", "predictive_choice",
+__all__ = ["rank_members", "conditional_prediction", "predictive_choice",
            "local_linear_smooth", "blend_ln_density", "top_down_pressure"]
 
 
@@ -55,37 +55,6 @@ def rank_members(alt_band_m, ln_rho_band, members_ln_rho_at, grid_step_m: float 
     res = members_ln_rho_at(grid) - target[None, :]
     rms = np.sqrt(np.mean(res * res, axis=1))
     return np.argsort(rms, kind="stable"), rms
-
-
-def band_grid(alt_band_m, step_m: float):
-    """Uniform altitude grid over the band samples' span (at least two points), m."""
-    h = np.asarray(alt_band_m, float)
-    grid = np.arange(h.min(), h.max(), step_m)
-    return grid if grid.size >= 2 else np.array([h.min(), h.max()])
-
-
-def band_chi2(members_ln_rho, ln_rho_obs, cov):
-    """Chi-square of every member's band residual against the reconstruction's own error covariance.
-
-    Parameters
-    ----------
-    members_ln_rho : ndarray (N, k)
-        ln density of the dispersed profiles on the band grid.
-    ln_rho_obs : ndarray (k,)
-        Reconstructed ln density on the same grid.
-    cov : ndarray (k, k)
-        Covariance of the reconstruction's ln-density error on the grid (correlated parts -- the C_A bias, the
-        accelerometer bias, the wind error -- and the independent noise), e.g. from its Monte Carlo rows.
-
-    Returns
-    -------
-    ndarray (N,)
-        ``r_j^T C^-1 r_j`` with ``r_j = obs - member_j``.
-    """
-    L = np.linalg.cholesky(np.asarray(cov, float))
-    r = np.asarray(ln_rho_obs, float)[None, :] - np.asarray(members_ln_rho, float)
-    w = np.linalg.solve(L, r.T)
-    return np.sum(w * w, axis=0)
 
 
 def conditional_prediction(features, outside, obs, obs_cov):

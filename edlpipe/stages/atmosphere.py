@@ -310,12 +310,11 @@ RECONSTRUCT_ATMOSPHERE = Stage(
               doc="atmosphere_relative: altitude of p = 0 for the top-down hydrostatic integral (5.3: 200 km)"),
         Param("anchor_window_m", "float", 2000.0, unit="m", min=0, min_exclusive=True,
               doc="atmosphere_relative: layer at each band edge over which the best-fit profile is anchored"),
-        Param("best_fit_pool", "int", 20, min=1,
-              doc="atmosphere_relative: the best-fitting dispersed profiles the uncertainty draws from"),
-        Param("best_fit", "str", "rms", choices=("rms", "chi2", "predictive"),
+        Param("best_fit_pool", "int", 50, min=1,
+              doc="atmosphere_relative: the best-fitting dispersed profiles (by 'rms') the uncertainty draws from"),
+        Param("best_fit", "str", "rms", choices=("rms", "predictive"),
               doc="atmosphere_relative: ranking of the dispersed profiles: 'rms' of the ln-density residual on a "
-                  "250 m grid; 'chi2' against the reconstruction's own error covariance (its Monte Carlo rows, "
-                  "2 km bins); 'predictive': of the 100 best 'rms' fits, the one nearest the ensemble's "
+                  "250 m grid; 'predictive': of the 100 best 'rms' fits, the one nearest the ensemble's "
                   "conditional prediction outside the band (atmosphere_blend.conditional_prediction)"),
         Param("smoothing_window_m", "float", 0.0, unit="m", min=0,
               doc="atmosphere_relative: width of the local-linear smoothing in altitude of the reconstructed ln "

@@ -160,11 +160,11 @@ def test_smoothing_averages_the_band_top_noise_and_its_sigma_follows(shipped, sh
     assert in_on >= 0.99 and in_off >= 0.99
 
 
-@pytest.mark.parametrize("best_fit", ["chi2", "predictive"])
+@pytest.mark.parametrize("best_fit", ["predictive"])
 def test_other_rankings_of_the_dispersed_profiles_keep_the_sigma_honest(shipped, best_fit):
-    """best_fit = 'chi2' (against the reconstruction's own error covariance) and 'predictive' (the best fit nearest
-    the ensemble's conditional prediction outside the band) on the shipped flight: the truth inside 3-sigma in every
-    band; the surface temperature printed (neither meets the 5 K robustly over many weathers: docs/phoenix.md)."""
+    """best_fit = 'predictive' (of the best fits, the one nearest the ensemble's conditional prediction outside the
+    band) on the shipped flight: the truth inside 3-sigma in every band; the surface temperature printed (it does
+    not meet the 5 K robustly over many weathers either: docs/phoenix.md)."""
     _, truth, cache = shipped
     session = Session(PHOENIX, cache, overrides=[parse_override(f"stages.{st}.best_fit={best_fit}")
                                                  for st in ("atmosphere_first_pass", "atmosphere")])

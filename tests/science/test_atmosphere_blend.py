@@ -151,15 +151,6 @@ def test_local_linear_smoothing_keeps_lines_and_long_waves_and_averages_noise():
     assert np.std(sm[:, inner]) == pytest.approx(1 / np.sqrt(1000.0 / (h[1] - h[0])), rel=0.05)
 
 
-def test_band_chi2_is_the_mahalanobis_distance_of_the_residual():
-    rng = np.random.default_rng(2)
-    A = rng.standard_normal((6, 6))
-    C = A @ A.T + 0.1 * np.eye(6)
-    members, obs = rng.standard_normal((9, 6)), rng.standard_normal(6)
-    r = obs[None, :] - members
-    assert np.allclose(ab.band_chi2(members, obs, C), np.einsum("ni,ij,nj->n", r, np.linalg.inv(C), r))
-
-
 def test_conditional_prediction_is_the_gaussian_conditional_of_the_ensemble():
     # x = 2 f1 - f2 + e (sd 0.5), f ~ N(0, I): given y = f + noise (cov R), E[x | y] and its sd are analytic
     rng = np.random.default_rng(3)

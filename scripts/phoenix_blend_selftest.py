@@ -1,0 +1,96 @@
+"""How well can ANY ranking of the pre-flight profiles give the surface temperature? The ensemble's own answer.
+
+Issue 12 asks for the surface temperature within 5 K, where the profile below 14.4 km is a dispersed pre-flight
+profile chosen by its fit to the reconstructed density in 86.6-14.4 km. This script measures what the pre-flight
+model's own statistics allow, independently of the simulator's truth: pseudo-truths are drawn from the same model
+with another seed (the climatology then is exactly right), each "reconstructed" in the band as its own ln density
+plus one Monte Carlo error row of the shipped flight's reconstruction (C_A bias, accelerometer bias and noise, speed
+and wind errors: the rows the stage ranks with), then ranked by every ``best_fit`` method of the
+``reconstruct_atmosphere`` stage. The chosen member's surface temperature (with the anchoring's temperature offset
+at the band bottom, decaying with the density ratio) is compared with the pseudo-truth's. Also printed: the error of
+the ensemble's conditional mean itself, and the prior spread.
+
+    python scripts/phoenix_blend_selftest.py [--n 300] [--seed 99] [--work DIR]      # ~1-2 min
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from edlpipe.adapters import atmosphere_relative as ar
+from edlpipe.runner import Params, Session
+from edlpipe.testing import FakeContext
+from edlpipe_phoenix.preflight import phoenix_preflight
+
+REPO = Path(__file__).resolve().parents[1]
+PHOENIX = REPO / "pipelines" / "phoenix.toml"
+METHODS = ("rms", "predictive")
+
+
+def capture_rows(session):
+    """Run the first atmosphere pass's function on the cached inputs and capture what it ranks the members with."""
+    node = next(n for n in session.pipeline.nodes if n.id == "atmosphere_first_pass")
+    inputs = {slot: session.load_dataset(ds) for slot, ds in node.inputs.items()}
+    params = Params(session._build_params(node))
+    seen = {}
+    select = ar._select
+
+    def spy(h, band, rows, pre, p):
+        seen.update(h=h, band=band, rows=rows.copy(), pre=pre, params=p)
+        return select(h, band, rows, pre, p)
+
+    ar._select = spy
+    try:
+        ar.run_atmosphere_relative(inputs, params, FakeContext())
+    finally:
+        ar._select = select
+    return seen
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=300, help="pseudo-truths")
+    ap.add_argument("--seed", type=int, default=99, help="seed of the pseudo-truths (the model's own is 2007)")
+    ap.add_argument("--work", type=Path, default=None)
+    a = ap.parse_args(argv)
+    work = a.work or Path(tempfile.mkdtemp(prefix="phoenix-selftest-"))
+    session = Session(PHOENIX, work / "shipped")
+    session.run(until="atmosphere_first_pass")
+    c = capture_rows(session)
+    h, band, rows, pre, params = c["h"], c["band"], c["rows"], c["pre"], c["params"]
+    E = rows[1:, band] - rows[0, band]
+    hb = h[band]
+    truths = phoenix_preflight(seed=a.seed, n_profiles=a.n)
+    rng = np.random.default_rng(0)
+    surf, bot = float(h.min()), float(hb.min())
+    err = {m: [] for m in METHODS}
+    cond = []
+    for k in range(a.n):
+        y = truths.members_ln_density(hb, [k])[0]
+        Y = np.vstack([y + E[rng.integers(0, E.shape[0])], E])
+        Y[1:] += Y[0]  # the error rows about this realisation
+        R = np.full((Y.shape[0], h.size), np.nan)
+        R[:, band] = Y
+        T_s, T_b = truths.members_temperature([surf, bot], [k])[0]
+        for m in METHODS:
+            best, _, info = ar._select(h, band, R, pre, Params({**dict(params), "best_fit": m}))
+            Tm_s, Tm_b = pre.members_temperature([surf, bot], [best])[0]
+            ln_b, ln_s = pre.members_ln_density([bot, surf], [best])[0]
+            err[m].append(Tm_s + (T_b - Tm_b) * np.exp(ln_b - ln_s) - T_s)
+            if m == "predictive":
+                cond.append(info["predicted_surface_T_k"] - T_s)
+    print(f"{a.n} pseudo-truths from phoenix_preflight(seed={a.seed}); surface at {surf / 1e3:.2f} km; errors of the "
+          "chosen member's surface temperature:")
+    for m, e in [*err.items(), ("conditional mean (not a member)", cond)]:
+        e = np.asarray(e)
+        print(f"  {m:>32}: mean {e.mean():+.2f} K, sd {e.std():.2f} K, |error| <= 5 K for "
+              f"{100 * np.mean(np.abs(e) <= 5):.0f} %")
+    print(f"  prior spread of the members' surface temperature: {pre.members_temperature([surf]).std():.2f} K")
+
+
+if __name__ == "__main__":
+    main()
