@@ -11,7 +11,13 @@ each output with the reference (or the Python driver): the largest deviation of 
 of its sigma, of the sigmas (relative), and the innovation statistics. The first compiled round loads (or
 compiles) the kernels and is reported apart. From the repository root::
 
-    python benchmarks/bench_ekf.py [--rounds 3] [--no-reference] [--integrators]
+    python benchmarks/bench_ekf.py [--rounds 3] [--no-reference] [--integrators] [--transitions] [--sensitivity]
+
+``--transitions`` times the compiled forward-difference transition kernel alone, replaying the stage's 7,799
+(t_a, t_b, X_a) calls (CPU, best and median of the rounds; accepted DOP853 steps per call). ``--sensitivity`` runs
+the stage's filter (the Python driver and the compiled loop) from the entry radius moved by 1e-9 m and 1e-6 m and
+prints how far the smoothed estimate moves in units of its sigma: the round-off sensitivity the paths' agreement is
+to be judged against.
 
 ``--integrators`` instead times the numpy path's batched FD propagation over the filter's 1/32 s intervals with
 science/rk.py's integrate_embedded against scipy's solve_ivp (the same algorithm, with and without solve_ivp's
@@ -78,6 +84,86 @@ def _compare(a, b, label):
               f"{h['nis'].mean():.4f} vs {g['nis'].mean():.4f}")
 
 
+def _captured_reconstruct(pipeline: str):
+    """``(reconstruct, args, kwargs)`` of the ekf stage's own call of ``stages.kalman.reconstruct`` (one run)."""
+    import edlpipe.stages.kalman as stage
+
+    captured = {}
+    original = stage.reconstruct
+
+    def spy(*a, **k):
+        captured["call"] = (a, k)
+        return original(*a, **k)
+
+    cache = Path(tempfile.mkdtemp(prefix="edlpipe-bench-ekf-"))
+    stage.reconstruct = spy
+    try:
+        Session(Path(pipeline), cache).run(until="ekf")
+    finally:
+        stage.reconstruct = original
+        shutil.rmtree(cache, ignore_errors=True)
+    a, k = captured["call"]
+    return original, a, {**k, "progress": None, "warn": None}
+
+
+def _transitions(pipeline: str, rounds: int) -> None:
+    from edlpipe.science import flight_kernels as fk
+
+    reconstruct, a, k = _captured_reconstruct(pipeline)
+    fm = a[0]
+    cfm = fm.compiled()
+    calls = []
+    original = fm.transition_function
+
+    def recording(*ta, **tk):
+        inner = original(*ta, **tk)
+
+        def transition(t0, t1, X):
+            calls.append((float(t0), float(t1), np.array(X, float)))
+            return inner(t0, t1, X)
+        return transition
+
+    fm.transition_function = recording
+    reconstruct(*a, **{**k, "driver": "python"})
+    del fm.transition_function
+    n = calls[0][2].size
+    from edlpipe.science.kalman import FD_MAX_STEP, FD_REL_STEP
+    from edlpipe.science.flight_model import DEFAULT_ATOL
+    from edlpipe.stages.kalman import BIAS_ATOL
+
+    atol = np.array(tuple(DEFAULT_ATOL) + (BIAS_ATOL,) * (n - 6))
+    min_step = np.array([0.0] * 6 + [FD_MAX_STEP] * (n - 6))
+    args = (FD_REL_STEP, FD_MAX_STEP, min_step, cfm.breakpoints, float(k.get("rtol", 1e-10)), atol, *cfm.tableau,
+            *cfm.flat)
+    kernel = fk.transition_entry_kernel.dispatcher
+    X1, Phi = np.empty(n), np.empty((n, n))
+    steps = [kernel(t0, t1, X, *args, X1, Phi) for t0, t1, X in calls]
+    times = []
+    for _ in range(rounds):
+        c0 = time.process_time()
+        for t0, t1, X in calls:
+            kernel(t0, t1, X, *args, X1, Phi)
+        times.append(time.process_time() - c0)
+    print(f"compiled FD-STM transitions of the ekf stage: {len(calls)} calls, {n} states, "
+          f"{np.mean(steps):.2f} DOP853 steps per call; {min(times):.3f} s CPU best, {statistics.median(times):.3f} s "
+          f"median of {rounds} ({min(times) / len(calls) * 1e6:.1f} us per call)")
+    print(f"load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+
+
+def _sensitivity(pipeline: str) -> None:
+    reconstruct, a, k = _captured_reconstruct(pipeline)
+    for driver in ("python", "auto"):
+        base = reconstruct(*a, **{**k, "driver": driver})
+        sig = np.sqrt(np.einsum("kii->ki", base.P_smooth))
+        for eps in (1e-9, 1e-6):
+            X0 = np.array(k["X0"], float)
+            X0[0] += eps
+            res = reconstruct(*a, **{**k, "X0": X0, "driver": driver})
+            dev = np.max(np.abs(res.X_smooth - base.X_smooth) / sig, axis=1)
+            print(f"driver {driver:<6}: entry radius + {eps:g} m moves the smoothed estimate by up to {dev.max():.4f} "
+                  f"sigma (at {base.t[np.argmax(dev)]:.1f} s; 99th percentile {np.percentile(dev, 99):.4f})")
+
+
 def _integrators(pipeline: str, rounds: int) -> None:
     from edlpipe.adapters.flight_model import flight_model_from_params
     from edlpipe.adapters.trajectory import states_from_trajectory
@@ -123,10 +209,16 @@ def main(argv=None) -> None:
     ap.add_argument("--pipeline", default=str(REPO / "pipelines" / "pathfinder.toml"))
     ap.add_argument("--integrators", action="store_true")
     ap.add_argument("--no-reference", action="store_true", help="skip the numpy reference path (~30 s a round)")
+    ap.add_argument("--transitions", action="store_true")
+    ap.add_argument("--sensitivity", action="store_true")
     args = ap.parse_args(argv)
     if args.integrators:
         os.environ["EDLPIPE_JIT"] = "0"
         return _integrators(args.pipeline, args.rounds)
+    if args.transitions:
+        return _transitions(args.pipeline, args.rounds)
+    if args.sensitivity:
+        return _sensitivity(args.pipeline)
     paths = ("compiled", "python-driver") + (() if args.no_reference else ("reference",))
     print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     cache = Path(tempfile.mkdtemp(prefix="edlpipe-bench-ekf-"))

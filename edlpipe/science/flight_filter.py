@@ -129,7 +129,7 @@ class FlightProcessNoise:
 
 
 # ---------------------------------------------------------------------------------------------- kernels
-@compiled.kernel(inline="always")
+@compiled.kernel
 def _process_noise(ta, tb, X, Phi, q_const, qsc, frac_t, frac_v, jump_t, jump_s, env, aero, vehicle, Q):
     """:meth:`FlightProcessNoise.__call__` into Q (n, n)."""
     n = Phi.shape[0]
@@ -177,32 +177,31 @@ def _process_noise(ta, tb, X, Phi, q_const, qsc, frac_t, frac_v, jump_t, jump_s,
             Q[n - 1, n - 1] += jump_s[m] ** 2
 
 
-@compiled.kernel(inline="always")
+@compiled.kernel
 def _measurement(t, X, kind, par, m, env, aero, vehicle, h, H):
     """h(X) into ``h`` (m,) and H(X) into ``H`` (m, n) of a measurement model's compiled form
-    (:class:`edlpipe.science.measurements.KernelForm`)."""
+    (:class:`edlpipe.science.measurements.KernelForm`). Not inlined, and the forces evaluated in one loop: each
+    inlined copy of the flight model's forces costs seconds of compilation."""
     n = X.shape[0]
     for i in range(m):
         for j in range(n):
             H[i, j] = 0.0
     if kind == KIND_AXIAL:  # AxialAcceleration.h / .H
         terms = fk._time_terms(t, -1, env, vehicle)
-        A = fk._forces(X, terms, env, aero, vehicle)[1]
-        h[0] = A
         mode = par[0]
-        if mode == 0.0:  # central differences of the model's own specific force: +-10 m in r, +-1 mm/s in V_r
-            x = X.copy()
-            x[0] = X[0] + 10.0
-            a0 = fk._forces(x, terms, env, aero, vehicle)[1]
-            x[0] = X[0] - 10.0
-            a1 = fk._forces(x, terms, env, aero, vehicle)[1]
-            x[0] = X[0]
-            x[_V] = X[_V] + 1e-3
-            a2 = fk._forces(x, terms, env, aero, vehicle)[1]
-            x[_V] = X[_V] - 1e-3
-            a3 = fk._forces(x, terms, env, aero, vehicle)[1]
-            H[0, 0] = (a0 - a1) / (2.0 * 10.0)
-            H[0, _V] = (a2 - a3) / (2.0 * 1e-3)
+        # X, then (numerical H) the central differences of the model's own specific force: +-10 m in r, +-1 mm/s
+        # in V_r
+        A5 = np.empty(5)
+        x = X.copy()
+        for c in range(5 if mode == 0.0 else 1):
+            x[0] = X[0] + (10.0 if c == 1 else -10.0 if c == 2 else 0.0)
+            x[_V] = X[_V] + (1e-3 if c == 3 else -1e-3 if c == 4 else 0.0)
+            A5[c] = fk._forces(x, terms, env, aero, vehicle)[1]
+        A = A5[0]
+        h[0] = A
+        if mode == 0.0:
+            H[0, 0] = (A5[1] - A5[2]) / (2.0 * 10.0)
+            H[0, _V] = (A5[3] - A5[4]) / (2.0 * 1e-3)
         else:
             if mode == 1.0:  # the local gradient of the flight model's atmosphere (+-0.5 m)
                 alt = X[0] - par[1]
