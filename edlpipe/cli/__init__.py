@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gc
 import importlib
+import os
 import sys
 import traceback
 from collections.abc import MutableMapping
@@ -140,6 +141,12 @@ def main() -> None:  # console-script entry point
     At exit everything alive is frozen too, so the collections of interpreter shutdown skip it (memory is still
     freed by reference counting). About 25-30 ms of an all-cached run; a library user's process is not touched."""
     global _gc_deferred
+    # OpenBLAS worker threads sleep at once when idle unless the user chose otherwise (set before numpy is imported:
+    # its BLAS reads the variable when it loads). numpy's and scipy's OpenBLAS each start a worker per core at import
+    # that spins for 2^28 cycles (~0.1 s) by default: 35-50 ms of CPU in every run (a quarter of an all-cached one)
+    # and contention for the core the run needs. The number of threads is NOT changed (that changes the last bits
+    # of large matrix products, e.g. the Phoenix simulator's output); a cold Pathfinder run takes the same CPU.
+    os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
     _gc_deferred = gc.isenabled()
     gc.disable()
     try:
