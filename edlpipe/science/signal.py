@@ -282,39 +282,34 @@ def sosfiltfilt_padlen(sos) -> int:
     return 3 * ntaps
 
 
+@compiled.kernel(inline="always")
+def _cascade_pass(sos, zi, ext, start, stop, step, z):
+    """One pass of the section cascade over rows start, start+step, ... (not stop) of ext (M, K) in place, each
+    column started in the steady state ``zi * ext[start]`` (transposed direct form II per section)."""
+    n_sec = sos.shape[0]
+    n_cols = ext.shape[1]
+    for j in range(n_cols):
+        for s in range(n_sec):
+            z[s, 0, j] = zi[s, 0] * ext[start, j]
+            z[s, 1, j] = zi[s, 1] * ext[start, j]
+    for n in range(start, stop, step):
+        for j in range(n_cols):
+            x = ext[n, j]
+            for s in range(n_sec):
+                y = sos[s, 0] * x + z[s, 0, j]
+                z[s, 0, j] = sos[s, 1] * x - sos[s, 4] * y + z[s, 1, j]
+                z[s, 1, j] = sos[s, 2] * x - sos[s, 5] * y
+                x = y
+            ext[n, j] = x
+
+
 @compiled.kernel
 def _filtfilt_kernel(sos, zi, ext):
     """Forward then backward pass of a section cascade over ext (M, K) in place; zi (S, 2) unit-step states."""
     m_samples, n_cols = ext.shape
-    n_sec = sos.shape[0]
-    z = np.empty((n_sec, 2, n_cols))
-    for j in range(n_cols):  # forward, started in steady state for the first sample
-        for s in range(n_sec):
-            z[s, 0, j] = zi[s, 0] * ext[0, j]
-            z[s, 1, j] = zi[s, 1] * ext[0, j]
-    for n in range(m_samples):
-        for j in range(n_cols):
-            x = ext[n, j]
-            for s in range(n_sec):
-                y = sos[s, 0] * x + z[s, 0, j]
-                z[s, 0, j] = sos[s, 1] * x - sos[s, 4] * y + z[s, 1, j]
-                z[s, 1, j] = sos[s, 2] * x - sos[s, 5] * y
-                x = y
-            ext[n, j] = x
-    last = m_samples - 1
-    for j in range(n_cols):  # backward, started in steady state for the forward pass's last sample
-        for s in range(n_sec):
-            z[s, 0, j] = zi[s, 0] * ext[last, j]
-            z[s, 1, j] = zi[s, 1] * ext[last, j]
-    for n in range(last, -1, -1):
-        for j in range(n_cols):
-            x = ext[n, j]
-            for s in range(n_sec):
-                y = sos[s, 0] * x + z[s, 0, j]
-                z[s, 0, j] = sos[s, 1] * x - sos[s, 4] * y + z[s, 1, j]
-                z[s, 1, j] = sos[s, 2] * x - sos[s, 5] * y
-                x = y
-            ext[n, j] = x
+    z = np.empty((sos.shape[0], 2, n_cols))
+    _cascade_pass(sos, zi, ext, 0, m_samples, 1, z)  # forward, from the steady state of the first sample
+    _cascade_pass(sos, zi, ext, m_samples - 1, -1, -1, z)  # backward, from the forward pass's last sample
 
 
 def _filtfilt_reference(sos, zi, ext):
