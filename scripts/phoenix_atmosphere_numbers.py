@@ -9,6 +9,8 @@ and dynamic pressure at parachute deployment, Table 6 published / truth / recons
     python scripts/phoenix_atmosphere_numbers.py --weather 1 2   # other true atmospheres (phoenix_truth seeds)
     python scripts/phoenix_atmosphere_numbers.py --summary --weather 1 2 3   # + the shipped flight, one line each
     python scripts/phoenix_atmosphere_numbers.py --best-fit predictive ...    # the ranking of the dispersed profiles
+    python scripts/phoenix_atmosphere_numbers.py --lower-constraint none ...  # without the parachute-phase shape
+    python scripts/phoenix_atmosphere_numbers.py --chute-cd-scale 1.1 ...     # the simulator's parachute C_D x 1.1
 
 ``--summary`` prints one line per flight (the shipped one first: its truth is phoenix_truth with the default seed)
 instead of the full tables: surface-temperature error and 1-sigma, the density's max / rms error in 86.6-14.4 km,
@@ -88,7 +90,8 @@ def summary_line(label, session, truth):
             "rho rms % (band)": 100 * band["rho_rms_rel_err"],
             "T max K 60-14.4": float(b.loc["60-14.4 km", "T_max_abs_err_k"]),
             "min 3s coverage %": 100 * cover, "chute Mach, q in 3s": "yes" if chute_ok else "NO",
-            "best member": ev["meta"]["best_fit_member"]}
+            "best member": ev["meta"]["best_fit_member"],
+            "member below": ev["meta"].get("best_fit_member_below", ev["meta"]["best_fit_member"])}
 
 
 def print_summary(rows):
@@ -111,22 +114,40 @@ def main(argv=None):
                     help="phoenix_truth seeds: other weather (temperature, pressure, winds) of the true atmosphere")
     ap.add_argument("--best-fit", choices=("rms", "predictive"), default=None,
                     help="stages' best_fit (the ranking of the dispersed profiles; default: the pipeline's)")
+    ap.add_argument("--lower-constraint", choices=("none", "parachute"), default=None,
+                    help="stages' lower_constraint (what else scores the profile below the band; default: the "
+                         "pipeline's)")
+    ap.add_argument("--chute-cd-scale", type=float, default=None,
+                    help="simulate every flight (also the 'shipped' one) with the parachute drag coefficient scaled")
     ap.add_argument("--summary", action="store_true", help="one line per flight (shipped + --weather)")
     ap.add_argument("--work", type=Path, default=None)
     a = ap.parse_args(argv)
     work = a.work or Path(tempfile.mkdtemp(prefix="phoenix-atmosphere-"))
     fit = [f"stages.{s}.best_fit={a.best_fit}" for s in ("atmosphere_first_pass", "atmosphere")] if a.best_fit else []
+    if a.lower_constraint:
+        fit += [f"stages.{s}.lower_constraint={a.lower_constraint}" for s in ("atmosphere_first_pass", "atmosphere")]
+    chute_sim = ([f'stages.simulate.vehicle={{ name = "phoenix", parachute_cd_scale = {a.chute_cd_scale!r} }}']
+                 if a.chute_cd_scale is not None else [])
     extra = (true_winds() if a.true_winds else []) + fit
 
     def weather_extra(w):  # the true winds of THAT weather
         return (true_winds(w) if a.true_winds else []) + fit
     if a.summary:
-        shipped = Session(PHOENIX, work / "shipped", overrides=[parse_override(s) for s in extra])
-        shipped.run(until="events")
-        rows = [summary_line("shipped", shipped, pd.read_csv(SHIPPED / "truth.csv.gz", keep_default_na=False,
-                                                            na_values={"event": []}))]
+        if chute_sim:  # the shipped weather flown again with the scaled parachute
+            flight = study.simulate_flight(SIMULATE, work / "shipped_sim", work / "shipped_simcache", 20080525,
+                                           initial_state="target_landing", extra=chute_sim)
+            sets = [f"stages.imu.source={flight.imu_file}", f"stages.radar.source={flight.radar_file}",
+                    *study.fix_overrides(flight, fix_error=False), *extra]
+            shipped = Session(PHOENIX, work / "shipped", overrides=[parse_override(s) for s in sets])
+            shipped.run(until="events")
+            rows = [summary_line("shipped weather", shipped, flight.truth)]
+        else:
+            shipped = Session(PHOENIX, work / "shipped", overrides=[parse_override(s) for s in extra])
+            shipped.run(until="events")
+            rows = [summary_line("shipped", shipped, pd.read_csv(SHIPPED / "truth.csv.gz", keep_default_na=False,
+                                                                na_values={"event": []}))]
         for w in a.weather:
-            sim = [f'stages.simulate.atmosphere={{ name = "phoenix_truth", seed = {w} }}']
+            sim = [f'stages.simulate.atmosphere={{ name = "phoenix_truth", seed = {w} }}', *chute_sim]
             flight = study.simulate_flight(SIMULATE, work / f"weather{w}", work / f"weather{w}_sim", 20080525,
                                            initial_state="target_landing", extra=sim)
             sets = [f"stages.imu.source={flight.imu_file}", f"stages.radar.source={flight.radar_file}",

@@ -10,6 +10,10 @@ and wind errors: the rows the stage ranks with), then ranked by every ``best_fit
 at the band bottom, decaying with the density ratio) is compared with the pseudo-truth's. Also printed: the error of
 the ensemble's conditional mean itself, and the prior spread.
 
+``parachute`` (``lower_constraint = "parachute"``, ``best_fit = "rms"``): the pseudo-truth's own ln density at the
+shipped flight's parachute-phase altitude bins, plus ln k (k drawn from 1 +- 10 %), a C_D Mach-slope error drawn
+from the stage's ``parachute_cd_mach_slope_sigma`` and noise drawn from the observation's own error covariance.
+
     python scripts/phoenix_blend_selftest.py [--n 300] [--seed 99] [--work DIR]      # ~1-2 min
 """
 
@@ -22,13 +26,14 @@ from pathlib import Path
 import numpy as np
 
 from edlpipe.adapters import atmosphere_relative as ar
+from edlpipe.overrides import parse_override
 from edlpipe.runner import Params, Session
 from edlpipe.testing import FakeContext
 from edlpipe_phoenix.preflight import phoenix_preflight
 
 REPO = Path(__file__).resolve().parents[1]
 PHOENIX = REPO / "pipelines" / "phoenix.toml"
-METHODS = ("rms", "predictive")
+METHODS = ("rms", "predictive", "parachute")
 
 
 def capture_rows(session):
@@ -37,17 +42,21 @@ def capture_rows(session):
     inputs = {slot: session.load_dataset(ds) for slot, ds in node.inputs.items()}
     params = Params(session._build_params(node))
     seen = {}
-    select = ar._select
+    select, select_below = ar._select, ar._select_below
 
     def spy(h, band, rows, pre, p):
         seen.update(h=h, band=band, rows=rows.copy(), pre=pre, params=p)
         return select(h, band, rows, pre, p)
 
-    ar._select = spy
+    def spy_below(h, band, rows, pre, p, chute):
+        seen.update(chute=chute)
+        return select_below(h, band, rows, pre, p, chute)
+
+    ar._select, ar._select_below = spy, spy_below
     try:
         ar.run_atmosphere_relative(inputs, params, FakeContext())
     finally:
-        ar._select = select
+        ar._select, ar._select_below = select, select_below
     return seen
 
 
@@ -58,14 +67,16 @@ def main(argv=None):
     ap.add_argument("--work", type=Path, default=None)
     a = ap.parse_args(argv)
     work = a.work or Path(tempfile.mkdtemp(prefix="phoenix-selftest-"))
-    session = Session(PHOENIX, work / "shipped")
+    session = Session(PHOENIX, work / "shipped", overrides=[parse_override(
+        "stages.atmosphere_first_pass.lower_constraint=parachute")])
     session.run(until="atmosphere_first_pass")
     c = capture_rows(session)
-    h, band, rows, pre, params = c["h"], c["band"], c["rows"], c["pre"], c["params"]
+    h, band, rows, pre, params, chute = c["h"], c["band"], c["rows"], c["pre"], c["params"], c.get("chute")
     E = rows[1:, band] - rows[0, band]
     hb = h[band]
     truths = phoenix_preflight(seed=a.seed, n_profiles=a.n)
     rng = np.random.default_rng(0)
+    rng_c = np.random.default_rng(1)  # the parachute observation's draws (the band rows' stream as before)
     surf, bot = float(h.min()), float(hb.min())
     err = {m: [] for m in METHODS}
     cond = []
@@ -76,8 +87,19 @@ def main(argv=None):
         R = np.full((Y.shape[0], h.size), np.nan)
         R[:, band] = Y
         T_s, T_b = truths.members_temperature([surf, bot], [k])[0]
+        ck = None
+        if chute is not None:
+            mach = chute["mach"]
+            ln_k, slope = np.log(1.0 + 0.1 * rng_c.standard_normal()), rng_c.standard_normal()
+            ck = {**chute, "ln_rho": truths.members_ln_density(chute["alt_m"], [k])[0] + ln_k
+                  + params.parachute_cd_mach_slope_sigma * slope * (mach - mach.mean())
+                  + np.linalg.cholesky(chute["cov"]) @ rng_c.standard_normal(mach.size)}
         for m in METHODS:
-            best, _, info = ar._select(h, band, R, pre, Params({**dict(params), "best_fit": m}))
+            if m == "parachute":
+                best, _, info = ar._select_below(h, band, R, pre, params, ck)
+            else:
+                best, _, info = ar._select(h, band, R, pre, Params({**dict(params), "best_fit": m,
+                                                                     "lower_constraint": "none"}))
             Tm_s, Tm_b = pre.members_temperature([surf, bot], [best])[0]
             ln_b, ln_s = pre.members_ln_density([bot, surf], [best])[0]
             err[m].append(Tm_s + (T_b - Tm_b) * np.exp(ln_b - ln_s) - T_s)

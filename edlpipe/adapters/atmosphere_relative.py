@@ -47,6 +47,7 @@ from edlpipe.errors import DataError
 from edlpipe.science import atmosphere as atm
 from edlpipe.science import atmosphere_blend as ab
 from edlpipe.science import flow_angles as fa
+from edlpipe.science import parachute_density as pdn
 from edlpipe.science.atmosphere_blend import blend_ln_density, rank_members, top_down_pressure
 from edlpipe.science.quaternion import to_dcm
 
@@ -245,10 +246,21 @@ def run_atmosphere_relative(inputs, params, ctx):
         ln_rho_band = np.log(2.0 * q_acc)[None, :] + dlnq - 2.0 * np.log(V_s)
     if params.smoothing_window_m > 0:
         ln_rho_band[:, band] = ab.local_linear_smooth(h[band], ln_rho_band[:, band], params.smoothing_window_m)
+    chute = None
+    if params.lower_constraint == "parachute":
+        chute = _parachute_observation(t, h, v_ned, C_nb, a_b, T_amb, M_kg, kn, v_sig_traj, params)
     best, pool, fit_info = _select(h, band, ln_rho_band, pre, params)
     members = np.concatenate([[best], pool[rng.integers(0, pool.size, S)]])
-    uniq_m = np.unique(members)
-    ln_mem = pre.members_ln_density(h_all, uniq_m)[np.searchsorted(uniq_m, members)]
+    below = members
+    fit_info["lower_constraint"] = params.lower_constraint
+    if chute is not None:  # below the band: the member that fits the parachute phase too (its own pool)
+        best_b, pool_b, info_b = _select_below(h, band, ln_rho_band, pre, params, chute)
+        fit_info.update(info_b)
+        below = np.concatenate([[best_b], pool_b[rng.integers(0, pool_b.size, S)]])
+    uniq_m = np.unique(np.concatenate([members, below]))
+    ln_all = pre.members_ln_density(h_all, uniq_m)
+    ln_mem = np.where((side_all < 0)[None, :], ln_all[np.searchsorted(uniq_m, below)],
+                      ln_all[np.searchsorted(uniq_m, members)])
     ln_rec = np.concatenate([np.where(band[None, :], ln_rho_band, 0.0), np.zeros((S + 1, h_top.size))], axis=1)
     ln_rho = blend_ln_density(h_all, ln_rec, ln_mem, side_all, params.anchor_window_m)
     rho_all = np.exp(ln_rho)
@@ -313,8 +325,59 @@ def _binned(hb, Y, step):
     return np.add.reduceat(hb, k) / cnt, np.add.reduceat(Y, k, axis=1) / cnt[None, :]
 
 
+def _parachute_observation(t, h, v_ned, C_nb, a_b, T_amb, M_kg, kn, v_sigma, params):
+    """The binned parachute-phase ln-density shape and its 1-sigma (:mod:`edlpipe.science.parachute_density`).
+
+    Epochs inside ``parachute_window_t_s``; the air velocity from the drag direction and the vertical velocity;
+    Mach from the ambient temperature (pre-flight nominal or the prior reconstruction) for the nominal
+    ``parachute_cd`` table; the body's drag from the aero database at the total angle of attack of that air
+    velocity; the mass by the ``parachute_mass_*`` steps."""
+    t0, t1 = params.parachute_window_t_s
+    w = np.flatnonzero((t >= t0) & (t <= t1))
+    if w.size < 10:
+        raise DataError(f"reconstruct_atmosphere: fewer than 10 trajectory epochs inside parachute_window_t_s = "
+                        f"[{t0:g}, {t1:g}] s (lower_constraint = 'parachute')")
+    f_ned = np.einsum("nji,nj->ni", C_nb[w], a_b[w])  # body -> NED: the transpose of C_nb
+    v_air, tan_th = pdn.air_velocity_from_drag(f_ned, v_ned[w])
+    V = np.linalg.norm(v_air, axis=-1)
+    _, _, alpha_t = fa.angles_from_body_velocity(np.einsum("nij,nj->ni", C_nb[w], v_air))
+    mach = V / atm.sound_speed(T_amb[w], M_kg, params.gamma)
+    ca, cn = (np.asarray(c, float) for c in params.aero.coefficients(alpha_t, mach, None if kn is None else kn[w]))
+    area = (params.parachute_area_m2 * np.interp(mach, params.parachute_cd_mach, params.parachute_cd)
+            + params.ref_area_m2 * (ca * np.cos(alpha_t) + cn * np.sin(alpha_t)))
+    steps_t = list(params.parachute_mass_t_s or [])
+    mass = (np.asarray(params.parachute_mass_kg, float)[np.clip(np.searchsorted(steps_t, t[w], side="right") - 1,
+                                                                 0, None)] if steps_t else params.mass_kg)
+    y = pdn.ln_density_shape(f_ned, v_air, mass, area)
+    D = -np.einsum("ni,ni->n", f_ned, v_air) / V
+    hb, (yb, Db, Vb, vdb, tb, Mb, sv), cnt = pdn.binned_profile(
+        h[w], np.vstack([y, D, V, v_ned[w, 2], tan_th, mach, v_sigma[w]]), params.parachute_bin_m)
+    if hb.size < 3:
+        raise DataError("reconstruct_atmosphere: fewer than 3 altitude bins of parachute-phase density "
+                        f"(parachute_window_t_s = [{t0:g}, {t1:g}] s, parachute_bin_m = {params.parachute_bin_m:g})")
+    cov = pdn.ln_density_covariance(
+        Db, Vb, vdb, tb, cnt, hb, accel_sigma_m_s2=params.accel_sigma_m_s2,
+        direction_sigma_rad=np.radians(params.parachute_direction_sigma_deg),
+        vertical_wind_sigma_m_s=params.parachute_vertical_wind_sigma_m_s,
+        vertical_wind_correlation_m=params.parachute_vertical_wind_correlation_m, v_down_sigma_m_s=sv)
+    return {"alt_m": hb, "ln_rho": yb, "cov": cov, "sigma": np.sqrt(np.diag(cov)), "mach": Mb}
+
+
+def _parachute_misfit(chute, pre, params):
+    """Reduced chi-square of every dispersed profile against the parachute-phase shape, ln k (and the C_D Mach
+    slope) profiled out; and the ln k estimates."""
+    cols = [np.ones_like(chute["mach"])]
+    priors = [params.parachute_cd_sigma_fraction if params.parachute_cd_sigma_fraction else np.inf]
+    if params.parachute_cd_mach_slope_sigma > 0:
+        cols.append(chute["mach"] - chute["mach"].mean())
+        priors.append(params.parachute_cd_mach_slope_sigma)
+    return pdn.profiled_misfit(chute["ln_rho"], chute["cov"], pre.members_ln_density(chute["alt_m"]),
+                               np.stack(cols, axis=1), priors)
+
+
 def _select(h, band, rows, pre, params):
-    """The dispersed profile used outside the band, the pool the Monte Carlo rows draw from, and meta."""
+    """The dispersed profile used outside the band (above it; below it too unless ``lower_constraint`` says
+    otherwise: :func:`_select_below`), the pool the Monte Carlo rows draw from, and meta."""
     hb = h[band]
     o = np.argsort(hb, kind="stable")
     hb, Y = hb[o], rows[:, band][:, o]
@@ -342,6 +405,33 @@ def _select(h, band, rows, pre, params):
     info.update({"best_fit_rms_ln_rho": float(rms[near[0]]), "predicted_surface_T_k": float(x_hat[0]),
                  "predicted_surface_T_sigma_k": float(sd[0]), "best_fit_distance": float(dist[0])})
     return int(near[0]), order[:P], info
+
+
+def _select_below(h, band, rows, pre, params, chute):
+    """``lower_constraint = "parachute"``: the dispersed profile used BELOW the band and its Monte Carlo pool,
+    ranked by the sum of two chi-squares: the parachute-phase shape (:func:`_parachute_misfit`: ln k and the C_D
+    Mach slope profiled out, the observation's error covariance) and the band's ``rms`` ln-density residual over
+    the reconstruction's Monte Carlo 1-sigma in the band, counted as ONE independent datum (the band's error is
+    mostly a common offset and slow trend: C_A bias, winds). Above the band the ``best_fit`` member is kept."""
+    hb = h[band]
+    o = np.argsort(hb, kind="stable")
+    hb, Y = hb[o], rows[:, band][:, o]
+    _, rms = rank_members(hb, Y[0], lambda g: pre.members_ln_density(g))
+    var_band = max(float(np.mean((Y[1:] - Y[0]) ** 2)) if Y.shape[0] > 1 else 0.0, 1e-8)
+    Jc, beta = _parachute_misfit(chute, pre, params)
+    J = rms**2 / var_band + Jc
+    pool = np.argsort(J, kind="stable")[: max(1, int(params.best_fit_pool))]
+    b = int(pool[0])
+    info = {"lower_constraint": "parachute", "best_fit_member_below": b,
+            "best_fit_rms_ln_rho_below": float(rms[b]), "band_ln_rho_sigma": float(np.sqrt(var_band)),
+            "parachute_chi2": float(Jc[b]), "parachute_ln_k": float(beta[b, 0]),
+            "parachute_bins": int(chute["alt_m"].size),
+            "parachute_alt_m": [float(chute["alt_m"].min()), float(chute["alt_m"].max())],
+            "parachute_ln_rho_sigma_median": float(np.median(chute["sigma"])),
+            "parachute_observation": {"alt_m": [round(float(x), 2) for x in chute["alt_m"]],
+                                      "ln_rho_plus_ln_k": [float(x) for x in chute["ln_rho"]],
+                                      "ln_rho_sigma": [float(x) for x in chute["sigma"]]}}
+    return b, pool, info
 
 
 def _noise_rows(rng, t, band, rows, meta):

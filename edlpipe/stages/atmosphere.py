@@ -237,6 +237,29 @@ def _accel_sigma(t_s, params, meta) -> np.ndarray:
     return np.asarray(per_gain, float)[np.searchsorted(switches, np.asarray(t_s, float), side="right")]
 
 
+def _validate_parachute(params) -> list[str]:
+    """The parameters of lower_constraint = 'parachute'."""
+    problems = []
+    if params.best_fit != "rms":
+        problems.append(f"best_fit expected 'rms' with lower_constraint = 'parachute'; got '{params.best_fit}'")
+    w = list(params.parachute_window_t_s or [])
+    if len(w) != 2 or not w[0] < w[1]:
+        problems.append(f"parachute_window_t_s expected [start, end] with start < end (s); got {w}")
+    if params.parachute_area_m2 is None:
+        problems.append("parachute_area_m2 required with lower_constraint = 'parachute'")
+    nm, nc = len(params.parachute_cd_mach or []), len(params.parachute_cd or [])
+    if nm < 2 or nm != nc:
+        problems.append(f"parachute_cd expected one value per parachute_cd_mach knot (at least 2); got {nc} values "
+                        f"for {nm} knots")
+    elif list(params.parachute_cd_mach) != sorted(params.parachute_cd_mach):
+        problems.append(f"parachute_cd_mach expected increasing; got {list(params.parachute_cd_mach)}")
+    mt, mk = list(params.parachute_mass_t_s or []), list(params.parachute_mass_kg or [])
+    if len(mt) != len(mk) or mt != sorted(mt) or any(m <= 0 for m in mk):
+        problems.append(f"parachute_mass_kg expected one positive mass per parachute_mass_t_s time (increasing); "
+                        f"got {len(mk)} masses for {len(mt)} times")
+    return problems
+
+
 def _validate(params, ctx) -> list[str]:
     problems = []
     if params.method == "atmosphere_relative":
@@ -253,6 +276,8 @@ def _validate(params, ctx) -> list[str]:
         if len(params.aero_sigma_mach or []) != len(params.aero_sigma_fractions or []):
             problems.append(f"aero_sigma_fractions expected one value per aero_sigma_mach knot "
                             f"({len(params.aero_sigma_mach or [])}); got {len(params.aero_sigma_fractions or [])}")
+        if params.lower_constraint == "parachute":
+            problems.extend(_validate_parachute(params))
         if "accel" not in ctx.inputs or "trajectory" not in ctx.inputs:
             problems.append("inputs accel and trajectory required")
         return problems
@@ -276,7 +301,7 @@ RECONSTRUCT_ATMOSPHERE = Stage(
     name="reconstruct_atmosphere",
     validate=_validate,
     func=_run,
-    code_modules=("edlpipe.adapters.atmosphere_relative",),  # imported inside _run: in the cache key all the same
+    code_modules=("edlpipe.adapters.atmosphere_relative", "edlpipe.science.parachute_density"),  # imported inside _run: in the cache key all the same
     inputs=(Input("accel", doc="filtered acceleration (axial deceleration column)"),
             Input("trajectory", doc="best-estimate trajectory, with alt_sigma_m and v_rel_sigma_m_s"),
             Input("atmosphere_nominal", optional=True, doc="nominal atmosphere used below t_cut_s"),
@@ -316,6 +341,40 @@ RECONSTRUCT_ATMOSPHERE = Stage(
               doc="atmosphere_relative: ranking of the dispersed profiles: 'rms' of the ln-density residual on a "
                   "250 m grid; 'predictive': of the 100 best 'rms' fits, the one nearest the ensemble's "
                   "conditional prediction outside the band (atmosphere_blend.conditional_prediction)"),
+        Param("lower_constraint", "str", "none", choices=("none", "parachute"),
+              doc="atmosphere_relative: what else scores the dispersed profile used below the band (and the Monte "
+                  "Carlo pool): 'none' (the band's density only); 'parachute': also the shape of ln density under "
+                  "the parachute from the sensed drag, the parachute's C_D factor profiled out "
+                  "(edlpipe.science.parachute_density; needs best_fit = 'rms' and the parachute_* parameters)"),
+        Param("parachute_window_t_s", "list[float]", [], unit="s",
+              doc="atmosphere_relative, lower_constraint 'parachute': [start, end] of the parachute-phase epochs "
+                  "(after the inflation transient, before backshell separation)"),
+        Param("parachute_area_m2", "float", None, unit="m^2", min=0, min_exclusive=True,
+              doc="atmosphere_relative, 'parachute': parachute reference area S_0"),
+        Param("parachute_cd_mach", "list[float]", [], unit="1", min=0,
+              doc="atmosphere_relative, 'parachute': Mach knots of the nominal parachute drag coefficient"),
+        Param("parachute_cd", "list[float]", [], unit="1", min=0,
+              doc="atmosphere_relative, 'parachute': nominal parachute C_D at parachute_cd_mach (its level is "
+                  "profiled out; only its Mach shape matters)"),
+        Param("parachute_mass_t_s", "list[float]", [], unit="s",
+              doc="atmosphere_relative, 'parachute': times from which parachute_mass_kg holds (empty: mass_kg)"),
+        Param("parachute_mass_kg", "list[float]", [], unit="kg", min=0,
+              doc="atmosphere_relative, 'parachute': system mass from each parachute_mass_t_s on"),
+        Param("parachute_bin_m", "float", 250.0, unit="m", min=0, min_exclusive=True,
+              doc="atmosphere_relative, 'parachute': altitude bin of the ln-density shape observations"),
+        Param("parachute_cd_sigma_fraction", "float", None, unit="1", min=0, min_exclusive=True,
+              doc="atmosphere_relative, 'parachute': prior 1-sigma of ln k, the flight C_D over the nominal "
+                  "(default: none, k free)"),
+        Param("parachute_cd_mach_slope_sigma", "float", 0.0, unit="1", min=0,
+              doc="atmosphere_relative, 'parachute': 1-sigma of d ln C_D / d Mach, the table's shape error "
+                  "(a profiled nuisance; 0: the shape taken as exact)"),
+        Param("parachute_direction_sigma_deg", "float", 1.0, unit="deg", min=0,
+              doc="atmosphere_relative, 'parachute': 1-sigma of the drag direction as the air-velocity direction "
+                  "(the body's normal force, attitude)"),
+        Param("parachute_vertical_wind_sigma_m_s", "float", 0.0, unit="m/s", min=0,
+              doc="atmosphere_relative, 'parachute': 1-sigma of the vertical wind (taken as zero)"),
+        Param("parachute_vertical_wind_correlation_m", "float", 1000.0, unit="m", min=0, min_exclusive=True,
+              doc="atmosphere_relative, 'parachute': correlation length in altitude of the vertical wind error"),
         Param("smoothing_window_m", "float", 0.0, unit="m", min=0,
               doc="atmosphere_relative: width of the local-linear smoothing in altitude of the reconstructed ln "
                   "density in the band, applied to the Monte Carlo rows too (0: none)"),

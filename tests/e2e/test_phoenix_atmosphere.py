@@ -166,8 +166,9 @@ def test_other_rankings_of_the_dispersed_profiles_keep_the_sigma_honest(shipped,
     band) on the shipped flight: the truth inside 3-sigma in every band; the surface temperature printed (it does
     not meet the 5 K robustly over many weathers either: docs/phoenix.md)."""
     _, truth, cache = shipped
-    session = Session(PHOENIX, cache, overrides=[parse_override(f"stages.{st}.best_fit={best_fit}")
-                                                 for st in ("atmosphere_first_pass", "atmosphere")])
+    session = Session(PHOENIX, cache, overrides=[parse_override(s) for st in ("atmosphere_first_pass", "atmosphere")
+                                                 for s in (f"stages.{st}.best_fit={best_fit}",
+                                                           f"stages.{st}.lower_constraint=none")])
     session.run(until="events")
     ev = study.evaluate_atmosphere(session, truth)
     b = _print(f"shipped flight, best_fit = {best_fit}", ev)
@@ -176,6 +177,36 @@ def test_other_rankings_of_the_dispersed_profiles_keep_the_sigma_honest(shipped,
     assert abs(ev["surface_T_k"] - ev["surface_T_true_k"]) <= 3 * ev["surface_T_sigma_k"]
     if best_fit == "predictive":
         assert 225.0 < ev["meta"]["predicted_surface_T_k"] < 240.0 and ev["meta"]["predicted_surface_T_sigma_k"] > 0
+
+
+@pytest.fixture(scope="module")
+def shipped_parachute(shipped):
+    _, truth, cache = shipped
+    session = Session(PHOENIX, cache, overrides=[parse_override(f"stages.{st}.lower_constraint=parachute")
+                                                 for st in ("atmosphere_first_pass", "atmosphere")])
+    session.run(until="events")
+    return session, truth
+
+
+def test_parachute_phase_density_shape_matches_the_truth_up_to_a_constant(shipped_parachute):
+    """lower_constraint = 'parachute': the binned ln density under the parachute (drag direction as the air-velocity
+    direction, nominal C_D table, k free) against the simulator's truth. The shipped flight has the nominal parachute
+    (k = 1): the offset is ln k ~ 0; the shape error is inside the observation's 3-sigma in every bin."""
+    session, truth = shipped_parachute
+    meta = session.load_dataset("atmosphere").attrs["meta"]
+    assert meta["lower_constraint"] == "parachute"
+    obs = meta["parachute_observation"]
+    h = np.asarray(obs["alt_m"])
+    reg = truth[truth["event"] == ""].sort_values("alt_m")
+    d = np.asarray(obs["ln_rho_plus_ln_k"]) - np.interp(h, reg["alt_m"], np.log(reg["rho_kg_m3"]))
+    sig = np.asarray(obs["ln_rho_sigma"])
+    print(f"\nparachute phase: {h.size} bins {h.min() / 1e3:.2f}-{h.max() / 1e3:.2f} km; ln k (observation - truth) "
+          f"{d.mean():+.4f}; shape error sd {d.std():.4f}, max {np.abs(d - d.mean()).max():.4f}; median 1-sigma "
+          f"{np.median(sig):.4f}; fitted ln k of the chosen member {meta['parachute_ln_k']:+.4f}")
+    assert h.size >= 30 and h.min() < 0.0 and h.max() > 8000.0
+    assert abs(d.mean()) < 0.01
+    assert np.all(np.abs(d - d.mean()) <= 3 * sig)
+    assert d.std() < 0.005
 
 
 def test_table6_published_truth_and_reconstructed(shipped):
