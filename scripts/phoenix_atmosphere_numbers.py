@@ -119,6 +119,9 @@ def main(argv=None):
                          "pipeline's)")
     ap.add_argument("--chute-cd-scale", type=float, default=None,
                     help="simulate every flight (also the 'shipped' one) with the parachute drag coefficient scaled")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="another override of pipelines/phoenix.toml for every reconstruction (repeatable), e.g. "
+                         "stages.atmosphere.parachute_vertical_wind_sigma_m_s=0.0")
     ap.add_argument("--summary", action="store_true", help="one line per flight (shipped + --weather)")
     ap.add_argument("--work", type=Path, default=None)
     a = ap.parse_args(argv)
@@ -128,6 +131,7 @@ def main(argv=None):
         fit += [f"stages.{s}.lower_constraint={a.lower_constraint}" for s in ("atmosphere_first_pass", "atmosphere")]
     chute_sim = ([f'stages.simulate.vehicle={{ name = "phoenix", parachute_cd_scale = {a.chute_cd_scale!r} }}']
                  if a.chute_cd_scale is not None else [])
+    fit += list(a.sets)
     extra = (true_winds() if a.true_winds else []) + fit
 
     def weather_extra(w):  # the true winds of THAT weather

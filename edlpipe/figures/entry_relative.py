@@ -225,6 +225,16 @@ def as_flown_figure(Figure, fc: FigureContext, atmos, preflight=None, band_m=Non
             dax.plot(np.where(pre, d, np.nan), h, color=COLORS["modelled"], lw=1.2, ls="--",
                      label="best-fit pre-flight")
             dax.axvline(0.0, color=COLORS["nominal"], lw=0.8, ls=":")
+            obs = (atmos.attrs.get("meta") or {}).get("parachute_observation")
+            if col == "rho_kg_m3" and obs and preflight is not None:  # lower_constraint = "parachute"
+                ho = np.asarray(obs["alt_m"], float)
+                o = np.argsort(a["alt_m"].to_numpy(float))
+                ln_out = np.interp(ho, a["alt_m"].to_numpy(float)[o], np.log(y[o]))
+                ln_o = np.asarray(obs["ln_rho_plus_ln_k"], float)
+                ln_o = ln_o - np.mean(ln_o - ln_out)  # its level is unknown (ln k): matched to the profile's
+                dax.plot(100.0 * (np.exp(ln_o) / np.asarray(preflight.density(ho), float) - 1.0), ho * 1e-3, ".",
+                         ms=3, color="C1", label="parachute-phase shape (level matched)")
+                dax.legend(loc="upper right", fontsize=7)
             lim = np.nanpercentile(np.abs(d), 99) * 1.3 + (2.0 if log else 1.0)
             dax.set_xlim(-lim, lim)
         else:

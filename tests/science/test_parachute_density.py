@@ -77,12 +77,15 @@ def test_linear_lapse_profile_chosen_among_candidates_whatever_k(k):
     J, beta = pdn.profiled_misfit(yb, sigma, members, np.ones((h.size, 1)), [np.inf])
     best = int(np.argmin(J))
     assert T0s[best] == 232.0
-    assert J[best] < 1e-3  # binning a smooth profile: tiny residual
+    assert J[best] < 1e-3 * h.size  # binning a smooth profile: tiny residual
     rho0_best = 0.012 + 0.0002 * best
     assert beta[best, 0] == pytest.approx(np.log(k) + np.log(0.015 / rho0_best), abs=1e-3)
-    # a prior on ln k centred on 0 penalises the same member by (ln k_hat / prior)^2 / b
+    # a prior on ln k centred on 0 penalises the same member by about (ln k_hat / prior)^2
     J2, _ = pdn.profiled_misfit(yb, sigma, members, np.ones((h.size, 1)), [0.1])
-    assert J2[best] == pytest.approx(J[best] + (beta[best, 0] / 0.1) ** 2 / h.size, rel=1e-3)
+    assert J2[best] == pytest.approx(J[best] + (beta[best, 0] / 0.1) ** 2, rel=0.02)
+    # the same with a full covariance: a diagonal one gives the same misfit
+    J3, _ = pdn.profiled_misfit(yb, np.diag(sigma**2), members, np.ones((h.size, 1)), [np.inf])
+    np.testing.assert_allclose(J3, J, rtol=1e-9)
 
 
 def test_a_mach_slope_nuisance_absorbs_a_drag_shape_error_within_its_prior():
@@ -99,13 +102,32 @@ def test_a_mach_slope_nuisance_absorbs_a_drag_shape_error_within_its_prior():
     # ... but a loose prior (1 per Mach) makes the slope degenerate with a 10 K temperature change: a shape that is
     # linear in altitude cannot tell a drag-curve slope from a scale height
     J_loose, _ = pdn.profiled_misfit(obs, sig, members, X, [np.inf, 1.0])
-    assert J_loose[1] < 1e-2
+    assert J_loose[1] < 1e-2 * h.size
 
 
-def test_sigma_terms():
-    s = pdn.ln_density_sigma(np.array([4.0]), np.array([60.0]), np.array([59.0]), np.array([0.2]), np.array([100]),
-                             accel_sigma_m_s2=0.004, direction_sigma_rad=0.01, vertical_wind_sigma_m_s=0.3)
-    expected = np.sqrt((0.004 / 4.0) ** 2 / 100 + (2 * 0.2 * 0.01) ** 2 + (2 * 0.3 / 60.0) ** 2)
-    assert s[0] == pytest.approx(expected, rel=1e-12)
+def test_covariance_terms():
+    h = np.array([0.0, 250.0, 5000.0])
+    one = np.ones(3)
+    C = pdn.ln_density_covariance(4.0 * one, 60.0 * one, 59.0 * one, 0.2 * one, np.array([100, 100, 25]), h,
+                                  accel_sigma_m_s2=0.004, direction_sigma_rad=0.01, vertical_wind_sigma_m_s=0.3,
+                                  vertical_wind_correlation_m=1000.0)
+    a2 = (2 * 0.3 / 60.0) ** 2
+    white = (0.004 / 4.0) ** 2 / np.array([100, 100, 25]) + (2 * 0.2 * 0.01) ** 2
+    np.testing.assert_allclose(np.diag(C), white + a2, rtol=1e-12)
+    assert C[0, 1] == pytest.approx(a2 * np.exp(-0.25), rel=1e-12)
+    assert C[0, 2] == pytest.approx(a2 * np.exp(-5.0), rel=1e-12)
+    np.testing.assert_allclose(C, C.T)
     with pytest.raises(ValueError):
         pdn.profiled_misfit(np.zeros(3), np.ones(3), np.zeros((1, 3)), np.ones((3, 1)), [0.0])
+
+
+def test_correlated_errors_weigh_less_than_independent_ones():
+    """The same residual (a slow wiggle) costs less chi-square when the errors are correlated over its scale."""
+    h = np.arange(0.0, 10000.0, 250.0)
+    obs = 0.01 * np.sin(2 * np.pi * h / 8000.0)
+    members = np.zeros((1, h.size))
+    white = np.full(h.size, 0.01)
+    C = np.diag(np.full(h.size, 1e-6)) + 1e-4 * np.exp(-np.abs(h[:, None] - h[None, :]) / 3000.0)
+    J_ind, _ = pdn.profiled_misfit(obs, white, members, np.ones((h.size, 1)), [np.inf])
+    J_cor, _ = pdn.profiled_misfit(obs, C, members, np.ones((h.size, 1)), [np.inf])
+    assert J_cor[0] < J_ind[0]
