@@ -12,7 +12,9 @@ the ensemble's conditional mean itself, and the prior spread.
 
 ``parachute`` (``lower_constraint = "parachute"``, ``best_fit = "rms"``): the pseudo-truth's own ln density at the
 shipped flight's parachute-phase altitude bins, plus ln k (k drawn from 1 +- 10 %), a C_D Mach-slope error drawn
-from the stage's ``parachute_cd_mach_slope_sigma`` and noise drawn from the observation's own error covariance.
+from the stage's ``parachute_cd_mach_slope_sigma`` and noise drawn from the observation's own error covariance;
+scored with ``parachute_band_weight`` 1 (``parachute``) and 0 (``parachute alone``); with the stage's
+``parachute_blend = "temperature"`` the surface temperature is the chosen member's own.
 
     python scripts/phoenix_blend_selftest.py [--n 300] [--seed 99] [--work DIR]      # ~1-2 min
 """
@@ -33,7 +35,7 @@ from edlpipe_phoenix.preflight import phoenix_preflight
 
 REPO = Path(__file__).resolve().parents[1]
 PHOENIX = REPO / "pipelines" / "phoenix.toml"
-METHODS = ("rms", "predictive", "parachute")
+METHODS = ("rms", "predictive", "parachute", "parachute alone")
 
 
 def capture_rows(session):
@@ -95,14 +97,19 @@ def main(argv=None):
                   + params.parachute_cd_mach_slope_sigma * slope * (mach - mach.mean())
                   + np.linalg.cholesky(chute["cov"]) @ rng_c.standard_normal(mach.size)}
         for m in METHODS:
-            if m == "parachute":
-                best, _, info = ar._select_below(h, band, R, pre, params, ck)
+            if m.startswith("parachute"):
+                w = 0.0 if m.endswith("alone") else 1.0
+                best, _, info = ar._select_below(h, band, R, pre, Params({**dict(params),
+                                                                           "parachute_band_weight": w}), ck)
             else:
                 best, _, info = ar._select(h, band, R, pre, Params({**dict(params), "best_fit": m,
                                                                      "lower_constraint": "none"}))
             Tm_s, Tm_b = pre.members_temperature([surf, bot], [best])[0]
             ln_b, ln_s = pre.members_ln_density([bot, surf], [best])[0]
-            err[m].append(Tm_s + (T_b - Tm_b) * np.exp(ln_b - ln_s) - T_s)
+            if m.startswith("parachute") and params.parachute_blend == "temperature":
+                err[m].append(Tm_s - T_s)  # the member's own temperature below the parachute data's top
+            else:
+                err[m].append(Tm_s + (T_b - Tm_b) * np.exp(ln_b - ln_s) - T_s)
             if m == "predictive":
                 cond.append(info["predicted_surface_T_k"] - T_s)
     print(f"{a.n} pseudo-truths from phoenix_preflight(seed={a.seed}); surface at {surf / 1e3:.2f} km; errors of the "

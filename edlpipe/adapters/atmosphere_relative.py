@@ -267,6 +267,21 @@ def run_atmosphere_relative(inputs, params, ctx):
     p_all = top_down_pressure(h_all, rho_all, g_all, params.top_alt_m, 0.0)
     rho_s, p_s = rho_all[:, :n], p_all[:, :n]
     T_s = M_kg * p_s / (atm.R_UNIVERSAL_J_KMOL_K * rho_s)
+    if chute is not None and params.parachute_blend == "temperature":
+        # below the band: the lower member's temperature, the band-bottom offset released to zero at the top of the
+        # parachute data, integrated hydrostatically from the band bottom (atmosphere_blend.temperature_blend_below)
+        k_b = k_in[np.argmin(h[k_in])]
+        lo = side < 0
+        grid = np.arange(h[k_b], h[lo].min() - 50.0, -50.0) if lo.any() else np.array([h[k_b]])
+        uniq_b = np.unique(below)
+        T_grid = pre.members_temperature(grid, uniq_b)[np.searchsorted(uniq_b, below)]
+        o_h = np.argsort(h_all)
+        g_grid = np.interp(grid, h_all[o_h], g_all[o_h])
+        rho_b, p_b, T_b = ab.temperature_blend_below(h[lo], grid, T_grid, T_s[:, k_b], p_s[:, k_b],
+                                                     float(np.max(chute["alt_m"])), g_grid, M_kg,
+                                                     atm.R_UNIVERSAL_J_KMOL_K)
+        rho_s, p_s, T_s = rho_s.copy(), p_s.copy(), T_s.copy()
+        rho_s[:, lo], p_s[:, lo], T_s[:, lo] = rho_b, p_b, T_b
     mach_s = V_s / atm.sound_speed(T_s, M_kg, params.gamma)
     q_s = 0.5 * rho_s * V_s**2
 
@@ -409,21 +424,24 @@ def _select(h, band, rows, pre, params):
 
 def _select_below(h, band, rows, pre, params, chute):
     """``lower_constraint = "parachute"``: the dispersed profile used BELOW the band and its Monte Carlo pool,
-    ranked by the sum of two chi-squares: the parachute-phase shape (:func:`_parachute_misfit`: ln k and the C_D
-    Mach slope profiled out, the observation's error covariance) and the band's ``rms`` ln-density residual over
-    the reconstruction's Monte Carlo 1-sigma in the band, counted as ONE independent datum (the band's error is
-    mostly a common offset and slow trend: C_A bias, winds). Above the band the ``best_fit`` member is kept."""
+    ranked by the parachute-phase shape's chi-square (:func:`_parachute_misfit`: ln k and the C_D Mach slope
+    profiled out, the observation's error covariance) plus ``parachute_band_weight`` times the band's ``rms``
+    ln-density residual squared over the reconstruction's Monte Carlo ln-density variance in the band (1: the band
+    counted as ONE independent datum, its error being mostly a common offset and slow trend; 0: the parachute phase
+    alone, the band entering below it only through the anchoring at its bottom). Above the band the ``best_fit``
+    member is kept."""
     hb = h[band]
     o = np.argsort(hb, kind="stable")
     hb, Y = hb[o], rows[:, band][:, o]
     _, rms = rank_members(hb, Y[0], lambda g: pre.members_ln_density(g))
     var_band = max(float(np.mean((Y[1:] - Y[0]) ** 2)) if Y.shape[0] > 1 else 0.0, 1e-8)
     Jc, beta = _parachute_misfit(chute, pre, params)
-    J = rms**2 / var_band + Jc
+    J = params.parachute_band_weight * rms**2 / var_band + Jc
     pool = np.argsort(J, kind="stable")[: max(1, int(params.best_fit_pool))]
     b = int(pool[0])
     info = {"lower_constraint": "parachute", "best_fit_member_below": b,
             "best_fit_rms_ln_rho_below": float(rms[b]), "band_ln_rho_sigma": float(np.sqrt(var_band)),
+            "parachute_band_weight": float(params.parachute_band_weight),
             "parachute_chi2": float(Jc[b]), "parachute_ln_k": float(beta[b, 0]),
             "parachute_bins": int(chute["alt_m"].size),
             "parachute_alt_m": [float(chute["alt_m"].min()), float(chute["alt_m"].max())],

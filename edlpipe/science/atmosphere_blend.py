@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["rank_members", "conditional_prediction", "predictive_choice",
-           "local_linear_smooth", "blend_ln_density", "top_down_pressure"]
+           "local_linear_smooth", "blend_ln_density", "top_down_pressure", "temperature_blend_below"]
 
 
 def rank_members(alt_band_m, ln_rho_band, members_ln_rho_at, grid_step_m: float = 250.0):
@@ -219,3 +219,53 @@ def top_down_pressure(alt_m, rho_kg_m3, g_m_s2, alt_top_m: float, p_top_pa: floa
     p = np.empty_like(p_sorted)
     p[:, order] = p_sorted
     return p
+
+
+def temperature_blend_below(alt_m, alt_grid_m, T_member_grid_k, T_bottom_k, p_bottom_pa, alt_release_m, g_grid_m_s2,
+                            molar_mass_kg_kmol: float, gas_constant: float = 8314.46261815324):
+    """Below the band: the member's TEMPERATURE with the band-bottom offset released linearly to zero, integrated
+    hydrostatically down from the band bottom's pressure (the alternative to the density anchoring of
+    :func:`blend_ln_density`, for a member chosen by what it does lower down, e.g. under the parachute).
+
+        T(z) = T_m(z) + (T_b - T_m(z_b)) w(z),   w = clip((z - z_r) / (z_b - z_r), 0, 1)
+        ln p(z) = ln p_b + integral_z^z_b M g / (R T) dz',   rho = M p / (R T)
+
+    so T, p and rho are continuous at the band bottom z_b (the grid's first, highest point) and the profile is the
+    member's own temperature below the release altitude z_r.
+
+    Parameters
+    ----------
+    alt_m : ndarray (n,)
+        Altitudes to evaluate (at or below the band bottom), m.
+    alt_grid_m : ndarray (G,)
+        Integration grid, descending from the band bottom z_b to the lowest ``alt_m`` or below, m.
+    T_member_grid_k : ndarray (S, G)
+        Each row's member temperature on the grid, K.
+    T_bottom_k, p_bottom_pa : ndarray (S,)
+        The reconstruction's temperature and pressure at the band bottom, per row.
+    alt_release_m : float
+        Where the offset has decayed to zero (the top of the lower constraint's data), m.
+    g_grid_m_s2 : ndarray (G,)
+        Gravity on the grid, m/s^2.
+    molar_mass_kg_kmol : float
+    gas_constant : float
+        J/(kmol K).
+
+    Returns
+    -------
+    rho_kg_m3, p_pa, T_k : ndarray (S, n)
+    """
+    z = np.asarray(alt_grid_m, float)
+    Tm = np.atleast_2d(np.asarray(T_member_grid_k, float))
+    zb = z[0]
+    w = np.clip((z - alt_release_m) / max(zb - alt_release_m, 1e-9), 0.0, 1.0)
+    T = Tm + (np.asarray(T_bottom_k, float)[:, None] - Tm[:, :1]) * w[None, :]
+    f = molar_mass_kg_kmol * np.asarray(g_grid_m_s2, float)[None, :] / (gas_constant * T)
+    dz = z[:-1] - z[1:]  # positive (descending grid)
+    lnp = np.log(np.asarray(p_bottom_pa, float))[:, None] + np.concatenate(
+        [np.zeros((T.shape[0], 1)), np.cumsum(0.5 * (f[:, 1:] + f[:, :-1]) * dz[None, :], axis=1)], axis=1)
+    za = np.asarray(alt_m, float)
+    zr = z[::-1]  # ascending for interp
+    T_out = np.stack([np.interp(za, zr, row[::-1]) for row in T])
+    p_out = np.exp(np.stack([np.interp(za, zr, row[::-1]) for row in lnp]))
+    return molar_mass_kg_kmol * p_out / (gas_constant * T_out), p_out, T_out

@@ -360,6 +360,13 @@ RECONSTRUCT_ATMOSPHERE = Stage(
               doc="atmosphere_relative, 'parachute': times from which parachute_mass_kg holds (empty: mass_kg)"),
         Param("parachute_mass_kg", "list[float]", [], unit="kg", min=0,
               doc="atmosphere_relative, 'parachute': system mass from each parachute_mass_t_s on"),
+        Param("parachute_band_weight", "float", 1.0, unit="1", min=0,
+              doc="atmosphere_relative, 'parachute': weight of the band's rms term in the score of the profile "
+                  "below the band (1: the band as one independent datum; 0: the parachute phase alone)"),
+        Param("parachute_blend", "str", "density", choices=("density", "temperature"),
+              doc="atmosphere_relative, 'parachute': below the band, the lower member's density anchored at the "
+                  "band bottom ('density', as with 'none'), or its temperature with the band-bottom offset released "
+                  "to zero at the top of the parachute data, integrated hydrostatically ('temperature')"),
         Param("parachute_bin_m", "float", 250.0, unit="m", min=0, min_exclusive=True,
               doc="atmosphere_relative, 'parachute': altitude bin of the ln-density shape observations"),
         Param("parachute_cd_sigma_fraction", "float", None, unit="1", min=0, min_exclusive=True,

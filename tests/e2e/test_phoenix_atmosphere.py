@@ -264,3 +264,26 @@ def test_other_seeds_truth_inside_3_sigma(seed, tmp_path):
     c = ev["chute"]
     assert abs(c["mach"] - c["mach_true"]) <= 3 * c["mach_sigma"]
     assert abs(c["q_pa"] - c["q_true_pa"]) <= 3 * c["q_sigma_pa"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("weather", [1, 2, 3])
+def test_parachute_scaled_10_percent_other_weather_truth_inside_3_sigma(weather, tmp_path):
+    """lower_constraint = 'parachute' on another weather flown with the parachute's drag coefficient 10 % above its
+    nominal table (the reconstruction uses the nominal table: ln k is profiled out): ln k recovered, the truth
+    inside 3-sigma in every band, the surface temperature inside its 3-sigma (printed)."""
+    sim = [f'stages.simulate.atmosphere={{ name = "phoenix_truth", seed = {weather} }}',
+           'stages.simulate.vehicle={ name = "phoenix", parachute_cd_scale = 1.1 }']
+    flight = study.simulate_flight(SIMULATE, tmp_path / "flight", tmp_path / "sim", 20080525,
+                                   initial_state="target_landing", extra=sim)
+    session = study.reconstruct(PHOENIX, flight, tmp_path / "rec", fix_error=False)
+    ev = study.evaluate_atmosphere(session, flight.truth)
+    b = _print(f"weather {weather}, parachute C_D x 1.1", ev)
+    meta = ev["meta"]
+    obs = meta["parachute_observation"]
+    reg = flight.truth[flight.truth["event"] == ""].sort_values("alt_m")
+    d = np.asarray(obs["ln_rho_plus_ln_k"]) - np.interp(obs["alt_m"], reg["alt_m"], np.log(reg["rho_kg_m3"]))
+    print(f"ln k (observation - truth) {d.mean():+.4f} (ln 1.1 = {np.log(1.1):.4f} on the parachute's ~92 % share)")
+    assert 0.07 < d.mean() < 0.1 and d.std() < 0.005
+    assert (b[["rho_inside_3sigma", "p_inside_3sigma", "T_inside_3sigma"]] >= 0.99).all().all(), b
+    assert abs(ev["surface_T_k"] - ev["surface_T_true_k"]) <= 3 * ev["surface_T_sigma_k"]

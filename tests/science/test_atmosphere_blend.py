@@ -191,3 +191,26 @@ def test_monte_carlo_accelerometer_noise_has_the_low_pass_copys_correlation():
     assert np.mean(ref[:, 1:] * ref[:, :-1]) > 0.3  # the correlation the independent model missed
     white = _noise_rows(np.random.default_rng(4), t, band, 400, {})
     assert abs(np.mean(white[:, band][:, 1:] * white[:, band][:, :-1])) < 0.02
+
+
+def test_temperature_blend_below_is_hydrostatic_continuous_and_releases_the_offset():
+    """Below the band (atmosphere_blend.temperature_blend_below): an isothermal member with the band bottom's own
+    temperature gives the analytic exponential profile; with an offset at the band bottom, T, p and rho are
+    continuous there and T is the member's own below the release altitude."""
+    from edlpipe.science.atmosphere_blend import temperature_blend_below
+
+    M, R, g = 43.34, 8314.46261815324, 3.71
+    grid = np.arange(14400.0, -2700.0, -50.0)
+    z = np.array([14400.0, 10000.0, 5000.0, 0.0, -2640.0])
+    T_m = np.full((2, grid.size), 200.0)
+    rho, p, T = temperature_blend_below(z, grid, T_m, np.array([200.0, 212.0]), np.array([150.0, 150.0]), 9000.0,
+                                        np.full(grid.size, g), M)
+    H = R * 200.0 / (M * g)
+    np.testing.assert_allclose(p[0], 150.0 * np.exp((14400.0 - z) / H), rtol=1e-9)
+    np.testing.assert_allclose(T[0], 200.0)
+    np.testing.assert_allclose(rho[0], M * p[0] / (R * 200.0), rtol=1e-12)
+    # offset 12 K at the band bottom: continuous there, released linearly to 0 at 9 km
+    assert T[1, 0] == pytest.approx(212.0) and p[1, 0] == pytest.approx(150.0)
+    assert T[1, 1] == pytest.approx(200.0 + 12.0 * (10000.0 - 9000.0) / (14400.0 - 9000.0))
+    np.testing.assert_allclose(T[1, 2:], 200.0)
+    assert np.all(np.diff(p[1]) > 0)  # pressure grows downward
