@@ -174,7 +174,7 @@ def main(argv=None):
         session = study.reconstruct(PHOENIX, flight, work / "ca_bias_rec", fix_error=False, extra=extra)
         report(f"ca_bias = {a.ca_bias:+g}", session, flight.truth)
     for w in a.weather:
-        sim = [f'stages.simulate.atmosphere={{ name = "phoenix_truth", seed = {w} }}']
+        sim = [f'stages.simulate.atmosphere={{ name = "phoenix_truth", seed = {w} }}', *chute_sim]
         flight = study.simulate_flight(SIMULATE, work / f"weather{w}", work / f"weather{w}_sim", 20080525,
                                        initial_state="target_landing", extra=sim)
         session = study.reconstruct(PHOENIX, flight, work / f"weather{w}_rec", fix_error=False, extra=weather_extra(w))

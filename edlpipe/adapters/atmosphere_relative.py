@@ -28,6 +28,16 @@ trajectory (entry to landing):
    rows on 2 km bins), :func:`~edlpipe.science.atmosphere_blend.conditional_prediction`). Whatever the ranking, the Monte Carlo rows
    draw their member from the ``best_fit_pool`` best ``rms`` fits.
 
+6. Lower constraint (``lower_constraint = "parachute"``): the binned ln density under the parachute, known up to
+   ln k (:mod:`edlpipe.science.parachute_density`: drag along the air velocity, the air velocity from the drag
+   direction and the vertical velocity, the nominal ``parachute_cd`` table, the body's aero, the
+   ``parachute_mass_*`` steps), scores the member used BELOW the band and its own Monte Carlo pool
+   (:func:`_select_below`: ln k and the C_D Mach slope profiled out, plus ``parachute_band_weight`` times the band's
+   ``rms`` term); above the band the ``best_fit`` member is kept. With ``parachute_blend = "temperature"`` the
+   lower member's temperature is used below the band (the band-bottom offset released to zero at the top of the
+   parachute data; :func:`~edlpipe.science.atmosphere_blend.temperature_blend_below`), its lapse rate below the
+   lowest parachute datum uncertain by ``parachute_extrapolation_lapse_sigma_k_km`` in the Monte Carlo rows.
+
 Uncertainty: a seeded Monte Carlo (``uncertainty_samples`` rows) of the error sources through the whole nonlinear
 chain: the aerodynamic C_A bias (``aero_sigma_*``, Mach-dependent fraction, one draw per row), the residual
 accelerometer bias (one draw; from the filter's estimate sigma when ``imu_errors`` is wired), accelerometer noise
@@ -275,6 +285,14 @@ def run_atmosphere_relative(inputs, params, ctx):
         grid = np.arange(h[k_b], h[lo].min() - 50.0, -50.0) if lo.any() else np.array([h[k_b]])
         uniq_b = np.unique(below)
         T_grid = pre.members_temperature(grid, uniq_b)[np.searchsorted(uniq_b, below)]
+        # below the lowest parachute datum the member's temperature is an extrapolation: its lapse rate there is
+        # uncertain by parachute_extrapolation_lapse_sigma_k_km (one draw per Monte Carlo row; row 0 unperturbed)
+        z_low = float(np.min(chute["alt_m"]))
+        xi_l = np.random.default_rng(np.random.SeedSequence(params.uncertainty_seed, spawn_key=(7,))
+                                     ).standard_normal(S + 1)
+        xi_l[0] = 0.0
+        T_grid = T_grid + (xi_l[:, None] * params.parachute_extrapolation_lapse_sigma_k_km * 1e-3
+                           * np.maximum(z_low - grid, 0.0)[None, :])
         o_h = np.argsort(h_all)
         g_grid = np.interp(grid, h_all[o_h], g_all[o_h])
         rho_b, p_b, T_b = ab.temperature_blend_below(h[lo], grid, T_grid, T_s[:, k_b], p_s[:, k_b],

@@ -32,9 +32,10 @@ a wind error would change it to first order in the horizontal air speed.
 Error model (:func:`ln_density_covariance`; of ln rho in altitude bins): accelerometer noise
 ``sigma_a / D / sqrt(n_bin)``, the direction error ``2 tan(theta) sigma_theta`` (the body's normal force and the
 attitude error) and the vertical velocity error ``2 sigma_vz / v_down``, independent between bins; the vertical
-wind ``2 sigma_w / V``, correlated in altitude (exponential, a correlation length). The constant factors (``k``, the mass, an accelerometer bias or scale factor while D is
-nearly constant) are absorbed by the profiled constant; the uncertain Mach dependence of ``C_D`` enters as a
-nuisance regressor ``(M - mean M)`` with a Gaussian prior on its coefficient (:func:`profiled_misfit`).
+wind ``2 sigma_w / V``, correlated in altitude (exponential, a correlation length). The constant factors (``k``,
+the mass, an accelerometer bias or scale factor while D is nearly constant) are absorbed by the profiled
+constant; the uncertain Mach dependence of ``C_D`` enters as a nuisance regressor ``(M - mean M)`` with a
+Gaussian prior on its coefficient (:func:`profiled_misfit`).
 
 References
 ----------

@@ -32,6 +32,9 @@ dynamic pressure from the axial acceleration, density with the nominal winds ins
 top-down from p = 0 at ``top_alt_m``, temperature from the ideal gas law, Mach from the temperature, 1-sigma by a
 seeded Monte Carlo of the error sources; the aero lookups use the Mach and Knudsen numbers of the pre-flight
 nominal, or of ``atmosphere_prior`` (a first pass's output: the same stage used again is the second pass).
+With ``lower_constraint = "parachute"`` the profile below the band is the dispersed profile that also (or only:
+``parachute_band_weight``) fits the shape of ln density under the parachute, the parachute's C_D factor profiled out
+(:mod:`edlpipe.science.parachute_density`), blended by its density or its temperature (``parachute_blend``).
 Outputs: ``atmosphere`` (``t_s``, ``alt_m``, ``rho_kg_m3``, ``p_pa``, ``T_k``, their ``*_sigma_*``, ``mach``,
 ``q_pa``, ``alpha_total_deg``, ``source`` = ``reconstructed`` / ``preflight_best_fit``) and ``relative`` (every
 angle both ways, Mach and q with 1-sigma, winds: :mod:`edlpipe.adapters.atmosphere_relative`).
@@ -367,6 +370,9 @@ RECONSTRUCT_ATMOSPHERE = Stage(
               doc="atmosphere_relative, 'parachute': below the band, the lower member's density anchored at the "
                   "band bottom ('density', as with 'none'), or its temperature with the band-bottom offset released "
                   "to zero at the top of the parachute data, integrated hydrostatically ('temperature')"),
+        Param("parachute_extrapolation_lapse_sigma_k_km", "float", 0.0, unit="K/km", min=0,
+              doc="atmosphere_relative, 'parachute' with parachute_blend 'temperature': 1-sigma of the lapse rate "
+                  "below the lowest parachute datum relative to the member's (the surface is extrapolated)"),
         Param("parachute_bin_m", "float", 250.0, unit="m", min=0, min_exclusive=True,
               doc="atmosphere_relative, 'parachute': altitude bin of the ln-density shape observations"),
         Param("parachute_cd_sigma_fraction", "float", None, unit="1", min=0, min_exclusive=True,
