@@ -127,8 +127,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     work = a.work or Path(tempfile.mkdtemp(prefix="phoenix-atmosphere-"))
     fit = [f"stages.{s}.best_fit={a.best_fit}" for s in ("atmosphere_first_pass", "atmosphere")] if a.best_fit else []
-    if a.lower_constraint:
-        fit += [f"stages.{s}.lower_constraint={a.lower_constraint}" for s in ("atmosphere_first_pass", "atmosphere")]
+    lower = a.lower_constraint or ("none" if a.best_fit == "predictive" else None)  # 'parachute' needs 'rms'
+    if lower:
+        fit += [f"stages.{s}.lower_constraint={lower}" for s in ("atmosphere_first_pass", "atmosphere")]
     chute_sim = ([f'stages.simulate.vehicle={{ name = "phoenix", parachute_cd_scale = {a.chute_cd_scale!r} }}']
                  if a.chute_cd_scale is not None else [])
     fit += list(a.sets)

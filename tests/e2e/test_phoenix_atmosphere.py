@@ -8,11 +8,12 @@ Normal suite (the shipped flight, default seed):
 - density within 2 % of truth between 86.6 and 14.4 km when the winds are known (the simulator's winds as the
   ``winds`` model): the method's own accuracy; with the pre-flight nominal winds the along-track wind error limits
   it near the bottom of the band (the figure is printed, and inside 3-sigma);
-- temperature within 5 K between 60 and 14.4 km; the surface temperature inside its 3-sigma (the 5 K of the issue
-  is not met on the shipped flight: the pre-flight profile below the band sets it; printed); Mach and q at
+- temperature within 5 K between 60 and 14.4 km; the surface temperature within 5 K and inside its 3-sigma (the
+  parachute-phase lower constraint; its shape observation against the truth); Mach and q at
   parachute deployment within 3-sigma of truth; Table 6 printed (published, truth, reconstructed).
 
-Slow: a flight with simulate_entry ``ca_bias = +0.03`` (truth inside 3-sigma of the density in the band), another
+Slow: weathers 1-3 with the parachute's C_D 10 % above its table (ln k recovered, coverage); a flight with
+simulate_entry ``ca_bias = +0.03`` (truth inside 3-sigma of the density in the band), another
 weather (phoenix_truth seed 3), and seeds 1-2 (entry state and instrument errors; the same weather). ``scripts/phoenix_atmosphere_numbers.py`` prints every figure.
 """
 
@@ -99,9 +100,11 @@ def test_truth_inside_3_sigma_temperature_within_5_k_and_parachute_conditions(sh
     assert (b[["rho_inside_3sigma", "p_inside_3sigma", "T_inside_3sigma"]] >= 0.99).all().all(), b
     assert ev["mach_inside_3sigma"] >= 0.99 and ev["q_inside_3sigma"] >= 0.99
     assert b.loc["60-14.4 km", "T_max_abs_err_k"] < 5.0
-    # surface temperature: the best-fitting pre-flight profile below 14.4 km (its near-surface temperature is not
-    # constrained by the band's density); the issue's 5 K is NOT met on this flight (printed; docs/phoenix.md) --
-    # the reported sigma covers the error
+    # surface temperature: the pre-flight profile that fits the parachute phase's density shape (lower_constraint
+    # = "parachute"), its temperature below the band: within the issue's 5 K on this flight (-4.06 K; 21 of 24
+    # weathers, docs/phoenix.md), and the reported sigma covers the error
+    assert ev["meta"]["lower_constraint"] == "parachute"
+    assert abs(ev["surface_T_k"] - ev["surface_T_true_k"]) <= 5.0
     assert abs(ev["surface_T_k"] - ev["surface_T_true_k"]) <= 3 * ev["surface_T_sigma_k"]
     assert b.loc["86.6-14.4 km", "rho_rms_rel_err"] < 0.02
     c = ev["chute"]
