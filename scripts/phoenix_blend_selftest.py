@@ -44,21 +44,25 @@ def capture_rows(session):
     inputs = {slot: session.load_dataset(ds) for slot, ds in node.inputs.items()}
     params = Params(session._build_params(node))
     seen = {}
-    select, select_below = ar._select, ar._select_below
+    band_fit, select, select_below = ar._band_fit, ar._select, ar._select_below
 
-    def spy(h, band, rows, pre, p):
-        seen.update(h=h, band=band, rows=rows.copy(), pre=pre, params=p)
-        return select(h, band, rows, pre, p)
+    def spy_fit(h, band, rows, pre):
+        seen.update(h=h, band=band, rows=rows.copy(), pre=pre)
+        return band_fit(h, band, rows, pre)
 
-    def spy_below(h, band, rows, pre, p, chute):
+    def spy(fit, h, pre, p):
+        seen.update(params=p)
+        return select(fit, h, pre, p)
+
+    def spy_below(fit, pre, p, chute):
         seen.update(chute=chute)
-        return select_below(h, band, rows, pre, p, chute)
+        return select_below(fit, pre, p, chute)
 
-    ar._select, ar._select_below = spy, spy_below
+    ar._band_fit, ar._select, ar._select_below = spy_fit, spy, spy_below
     try:
         ar.run_atmosphere_relative(inputs, params, FakeContext())
     finally:
-        ar._select, ar._select_below = select, select_below
+        ar._band_fit, ar._select, ar._select_below = band_fit, select, select_below
     return seen
 
 
@@ -96,14 +100,14 @@ def main(argv=None):
             ck = {**chute, "ln_rho": truths.members_ln_density(chute["alt_m"], [k])[0] + ln_k
                   + params.parachute_cd_mach_slope_sigma * slope * (mach - mach.mean())
                   + np.linalg.cholesky(chute["cov"]) @ rng_c.standard_normal(mach.size)}
+        fit = ar._band_fit(h, band, R, pre)  # the band's rms ranking, shared by every method
         for m in METHODS:
             if m.startswith("parachute"):
                 w = 0.0 if m.endswith("alone") else 1.0
-                best, _, info = ar._select_below(h, band, R, pre, Params({**dict(params),
-                                                                           "parachute_band_weight": w}), ck)
+                best, _, info = ar._select_below(fit, pre, Params({**dict(params), "parachute_band_weight": w}), ck)
             else:
-                best, _, info = ar._select(h, band, R, pre, Params({**dict(params), "best_fit": m,
-                                                                     "lower_constraint": "none"}))
+                best, _, info = ar._select(fit, h, pre, Params({**dict(params), "best_fit": m,
+                                                           "lower_constraint": "none"}))
             Tm_s, Tm_b = pre.members_temperature([surf, bot], [best])[0]
             ln_b, ln_s = pre.members_ln_density([bot, surf], [best])[0]
             if m.startswith("parachute") and params.parachute_blend == "temperature":

@@ -259,12 +259,13 @@ def run_atmosphere_relative(inputs, params, ctx):
     chute = None
     if params.lower_constraint == "parachute":
         chute = _parachute_observation(t, h, v_ned, C_nb, a_b, T_amb, M_kg, kn, v_sig_traj, params)
-    best, pool, fit_info = _select(h, band, ln_rho_band, pre, params)
+    fit = _band_fit(h, band, ln_rho_band, pre)
+    best, pool, fit_info = _select(fit, h, pre, params)
     members = np.concatenate([[best], pool[rng.integers(0, pool.size, S)]])
     below = members
     fit_info["lower_constraint"] = params.lower_constraint
     if chute is not None:  # below the band: the member that fits the parachute phase too (its own pool)
-        best_b, pool_b, info_b = _select_below(h, band, ln_rho_band, pre, params, chute)
+        best_b, pool_b, info_b = _select_below(fit, pre, params, chute)
         fit_info.update(info_b)
         below = np.concatenate([[best_b], pool_b[rng.integers(0, pool_b.size, S)]])
     uniq_m = np.unique(np.concatenate([members, below]))
@@ -349,15 +350,6 @@ BELOW_STEP_M = 1000.0
 ABOVE_STEP_M = 4000.0
 
 
-def _binned(hb, Y, step):
-    """Means of the rows ``Y`` (S, k) over consecutive ``step``-thick altitude bins of the sorted ``hb``."""
-    edges = np.arange(hb[0], hb[-1] + step, step)
-    k = np.searchsorted(hb, edges[:-1])
-    k = np.unique(k[k < hb.size])
-    cnt = np.diff(np.append(k, hb.size))
-    return np.add.reduceat(hb, k) / cnt, np.add.reduceat(Y, k, axis=1) / cnt[None, :]
-
-
 def _parachute_observation(t, h, v_ned, C_nb, a_b, T_amb, M_kg, kn, v_sigma, params):
     """The binned parachute-phase ln-density shape and its 1-sigma (:mod:`edlpipe.science.parachute_density`).
 
@@ -383,7 +375,7 @@ def _parachute_observation(t, h, v_ned, C_nb, a_b, T_amb, M_kg, kn, v_sigma, par
                                                                  0, None)] if steps_t else params.mass_kg)
     y = pdn.ln_density_shape(f_ned, v_air, mass, area)
     D = -np.einsum("ni,ni->n", f_ned, v_air) / V
-    hb, (yb, Db, Vb, vdb, tb, Mb, sv), cnt = pdn.binned_profile(
+    hb, (yb, Db, Vb, vdb, tb, Mb, sv), cnt = ab.binned_profile(
         h[w], np.vstack([y, D, V, v_ned[w, 2], tan_th, mach, v_sigma[w]]), params.parachute_bin_m)
     if hb.size < 3:
         raise DataError("reconstruct_atmosphere: fewer than 3 altitude bins of parachute-phase density "
@@ -408,22 +400,29 @@ def _parachute_misfit(chute, pre, params):
                                np.stack(cols, axis=1), priors)
 
 
-def _select(h, band, rows, pre, params):
-    """The dispersed profile used outside the band (above it; below it too unless ``lower_constraint`` says
-    otherwise: :func:`_select_below`), the pool the Monte Carlo rows draw from, and meta."""
+def _band_fit(h, band, rows, pre):
+    """The band's altitudes (sorted), its ln-density rows in that order, and every dispersed profile's ``rms`` fit
+    to the estimate (row 0): ``(hb, Y, order, rms)``, shared by :func:`_select` and :func:`_select_below`."""
     hb = h[band]
     o = np.argsort(hb, kind="stable")
     hb, Y = hb[o], rows[:, band][:, o]
+    order, rms = rank_members(hb, Y[0], lambda g: pre.members_ln_density(g))
+    return hb, Y, order, rms
+
+
+def _select(fit, h, pre, params):
+    """The dispersed profile used outside the band (above it; below it too unless ``lower_constraint`` says
+    otherwise: :func:`_select_below`), the pool the Monte Carlo rows draw from, and meta."""
+    hb, Y, order, rms = fit
     P = max(1, int(params.best_fit_pool))
     method = params.best_fit
-    order, rms = rank_members(hb, Y[0], lambda g: pre.members_ln_density(g))
     info = {"best_fit_method": method}
     if method == "rms":
         pool = order[:P]
         info["best_fit_rms_ln_rho"] = float(rms[pool[0]])
         return int(pool[0]), pool, info
     # predictive: the reconstruction's error covariance from its own Monte Carlo rows, on 2 km bins of the band
-    g, Yg = _binned(hb, Y, FEATURE_STEP_M)
+    g, Yg, _ = ab.binned_profile(hb, Y, FEATURE_STEP_M)
     E = Yg[1:] - Yg[0]
     C = E.T @ E / E.shape[0]
     C = C + np.eye(g.size) * (1e-9 * np.trace(C) / g.size + 1e-12)
@@ -440,7 +439,7 @@ def _select(h, band, rows, pre, params):
     return int(near[0]), order[:P], info
 
 
-def _select_below(h, band, rows, pre, params, chute):
+def _select_below(fit, pre, params, chute):
     """``lower_constraint = "parachute"``: the dispersed profile used BELOW the band and its Monte Carlo pool,
     ranked by the parachute-phase shape's chi-square (:func:`_parachute_misfit`: ln k and the C_D Mach slope
     profiled out, the observation's error covariance) plus ``parachute_band_weight`` times the band's ``rms``
@@ -448,10 +447,7 @@ def _select_below(h, band, rows, pre, params, chute):
     counted as ONE independent datum, its error being mostly a common offset and slow trend; 0: the parachute phase
     alone, the band entering below it only through the anchoring at its bottom). Above the band the ``best_fit``
     member is kept."""
-    hb = h[band]
-    o = np.argsort(hb, kind="stable")
-    hb, Y = hb[o], rows[:, band][:, o]
-    _, rms = rank_members(hb, Y[0], lambda g: pre.members_ln_density(g))
+    _, Y, _, rms = fit
     var_band = max(float(np.mean((Y[1:] - Y[0]) ** 2)) if Y.shape[0] > 1 else 0.0, 1e-8)
     Jc, beta = _parachute_misfit(chute, pre, params)
     J = params.parachute_band_weight * rms**2 / var_band + Jc

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rank_members", "conditional_prediction", "predictive_choice",
+__all__ = ["rank_members", "binned_profile", "conditional_prediction", "predictive_choice",
            "local_linear_smooth", "blend_ln_density", "top_down_pressure", "temperature_blend_below"]
 
 
@@ -55,6 +55,25 @@ def rank_members(alt_band_m, ln_rho_band, members_ln_rho_at, grid_step_m: float 
     res = members_ln_rho_at(grid) - target[None, :]
     rms = np.sqrt(np.mean(res * res, axis=1))
     return np.argsort(rms, kind="stable"), rms
+
+
+def binned_profile(alt_m, values, step_m: float):
+    """Means of ``values`` (rows of a (k, n) array, or one (n,) series) in ``step_m``-thick altitude bins.
+
+    Returns ``(alt_mean (b,), values_mean (k, b) or (b,), count (b,))``; bins without samples are dropped and NaN
+    samples are ignored (a bin of NaNs only is dropped)."""
+    h = np.asarray(alt_m, float)
+    Y = np.atleast_2d(np.asarray(values, float))
+    ok = np.isfinite(h) & np.all(np.isfinite(Y), axis=0)
+    h, Y = h[ok], Y[:, ok]
+    if h.size == 0:
+        empty = np.zeros((Y.shape[0], 0)) if np.ndim(values) > 1 else np.zeros(0)
+        return np.zeros(0), empty, np.zeros(0, int)
+    idx = np.floor((h - h.min()) / float(step_m)).astype(int)
+    uniq, inv, cnt = np.unique(idx, return_inverse=True, return_counts=True)
+    hm = np.bincount(inv, weights=h) / cnt
+    Ym = np.stack([np.bincount(inv, weights=y) / cnt for y in Y])
+    return hm, (Ym if np.ndim(values) > 1 else Ym[0]), cnt
 
 
 def conditional_prediction(features, outside, obs, obs_cov):

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["air_velocity_from_drag", "ln_density_shape", "binned_profile", "ln_density_covariance", "profiled_misfit"]
+__all__ = ["air_velocity_from_drag", "ln_density_shape", "ln_density_covariance", "profiled_misfit"]
 
 
 def air_velocity_from_drag(f_ned, v_ned):
@@ -99,25 +99,6 @@ def ln_density_shape(f_ned, v_air_ned, mass_kg, drag_area_m2):
     D = -np.einsum("...i,...i->...", np.asarray(f_ned, float), va) / V
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(D > 0, np.log(2.0 * np.asarray(mass_kg, float) * D / (V**2 * drag_area_m2)), np.nan)
-
-
-def binned_profile(alt_m, values, step_m: float):
-    """Means of ``values`` (rows of a (k, n) array, or one (n,) series) in ``step_m``-thick altitude bins.
-
-    Returns ``(alt_mean (b,), values_mean (k, b) or (b,), count (b,))``; bins without samples are dropped and NaN
-    samples are ignored (a bin of NaNs only is dropped)."""
-    h = np.asarray(alt_m, float)
-    Y = np.atleast_2d(np.asarray(values, float))
-    ok = np.isfinite(h) & np.all(np.isfinite(Y), axis=0)
-    h, Y = h[ok], Y[:, ok]
-    if h.size == 0:
-        empty = np.zeros((Y.shape[0], 0)) if np.ndim(values) > 1 else np.zeros(0)
-        return np.zeros(0), empty, np.zeros(0, int)
-    idx = np.floor((h - h.min()) / float(step_m)).astype(int)
-    uniq, inv, cnt = np.unique(idx, return_inverse=True, return_counts=True)
-    hm = np.bincount(inv, weights=h) / cnt
-    Ym = np.stack([np.bincount(inv, weights=y) / cnt for y in Y])
-    return hm, (Ym if np.ndim(values) > 1 else Ym[0]), cnt
 
 
 def ln_density_covariance(drag_m_s2, v_air_m_s, v_down_m_s, tan_theta, count, alt_m, *, accel_sigma_m_s2: float,

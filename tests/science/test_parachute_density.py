@@ -10,6 +10,7 @@ pick the right temperature among candidate profiles for any ``k``.
 import numpy as np
 import pytest
 
+from edlpipe.science import atmosphere_blend as ab
 from edlpipe.science import parachute_density as pdn
 
 R_GAS = 8314.46  # J/(kmol K)
@@ -67,7 +68,7 @@ def test_linear_lapse_profile_chosen_among_candidates_whatever_k(k):
     f, v_ned, _ = descent(rho, z, k)
     v_air, _ = pdn.air_velocity_from_drag(f, v_ned)
     y = pdn.ln_density_shape(f, v_air, 510.0, np.full(z.size, 70.0))
-    h, yb, cnt = pdn.binned_profile(z, y, 250.0)
+    h, yb, cnt = ab.binned_profile(z, y, 250.0)
     assert cnt.sum() == z.size and np.all(np.diff(h) > 0)
     # candidates: surface temperatures 220-244 K (and other densities: the level is free), lapse 2.5 K/km
     T0s = np.arange(220.0, 244.5, 1.0)
